@@ -1,0 +1,99 @@
+"""What an asynchronous serial character looks like on the line.
+
+The line format is described by a 16C550 line control register value (``UnLCR``
+in UM10120: bits 1:0 word length 5..8, bit 2 stop bits, bit 3 parity enable,
+bits 5:4 parity select); the ATmega128 USART's UCSRC settings map onto the same
+code. One source of truth for byte times, frame bits and line decoding, used by
+the link models, the VCD export and the chips.
+"""
+
+from robocon.units import S
+
+LCR_8N1 = 0x03
+
+#: LSR error bits (UM10120 U0LSR), reused as receive flags on a link.
+LSR_PE = 0x04
+LSR_FE = 0x08
+LSR_BI = 0x10
+
+
+def word_length(lcr: int) -> int:
+    return 5 + (lcr & 0x03)
+
+
+def stop_bits(lcr: int) -> int:
+    return 2 if lcr & 0x04 else 1
+
+
+def parity_enabled(lcr: int) -> bool:
+    return bool(lcr & 0x08)
+
+
+def frame_length(lcr: int) -> int:
+    """Bits in one character: start, data, parity, stop."""
+    return 1 + word_length(lcr) + (1 if parity_enabled(lcr) else 0) + stop_bits(lcr)
+
+
+def bit_time_ns(baud: int) -> float:
+    return S / baud
+
+
+def frame_time_ns(baud: int, lcr: int) -> int:
+    """Duration of one character on the line, rounded to whole nanoseconds."""
+    return round(frame_length(lcr) * S / baud)
+
+
+def _parity_bit(value: int, lcr: int) -> int:
+    ones = bin(value).count("1")
+    select = (lcr >> 4) & 0x03
+    if select == 0:  # odd
+        return 0 if ones % 2 else 1
+    if select == 1:  # even
+        return ones % 2
+    return 1 if select == 2 else 0  # forced 1 / forced 0
+
+
+def frame_bits(value: int, lcr: int) -> list[int]:
+    """Line levels of one character, start bit first (idle and stop are 1)."""
+    n = word_length(lcr)
+    value &= (1 << n) - 1
+    bits = [0] + [(value >> i) & 1 for i in range(n)]
+    if parity_enabled(lcr):
+        bits.append(_parity_bit(value, lcr))
+    bits += [1] * stop_bits(lcr)
+    return bits
+
+
+def lcr_name(lcr: int) -> str:
+    """Conventional short form, e.g. '8N1'."""
+    parity = "N"
+    if parity_enabled(lcr):
+        parity = "OEMS"[(lcr >> 4) & 0x03]
+    return f"{word_length(lcr)}{parity}{stop_bits(lcr)}"
+
+
+def decode_levels(level_at, t_start: float, baud: int, lcr: int) -> tuple[int, int, float]:
+    """Sample one character whose start bit begins at ``t_start``.
+
+    ``level_at(t)`` gives the line level at time ``t`` (ns). Bits are sampled
+    at their centres, as a 16x-oversampling UART does. Returns
+    ``(value, lsr_flags, t_end)`` where ``t_end`` is the middle of the (first)
+    stop bit, when a 16C550 moves the character into its RX FIFO.
+    """
+    bit = S / baud
+    n = word_length(lcr)
+    value = 0
+    for i in range(n):
+        value |= level_at(t_start + (1.5 + i) * bit) << i
+    pos = 1 + n
+    flags = 0
+    if parity_enabled(lcr):
+        if level_at(t_start + (pos + 0.5) * bit) != _parity_bit(value, lcr):
+            flags |= LSR_PE
+        pos += 1
+    stop_t = t_start + (pos + 0.5) * bit
+    if not level_at(stop_t):
+        flags |= LSR_FE
+        if value == 0:
+            flags |= LSR_BI
+    return value, flags, stop_t

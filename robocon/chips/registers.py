@@ -1,0 +1,40 @@
+"""Flat register files: firmware writes ``r.T0IR = 1`` as the C writes ``T0IR = 1;``.
+
+A peripheral lists its registers as ``{name: (read, write)}`` with names from the
+LPC213x user manual (UM10120) or the ATmega128 datasheet; ``read()`` returns the
+register's value and ``write(value)`` applies the write's side effects (either
+may be None for a write-only or read-only register). A chip merges the tables of
+its peripherals into one object whose attributes are those registers.
+"""
+
+
+class RegisterError(AttributeError):
+    pass
+
+
+def _ro(name):
+    def write(_self, _value):
+        raise RegisterError(f"{name} is read-only")
+
+    return write
+
+
+def _wo(name):
+    def read(_self):
+        raise RegisterError(f"{name} is write-only")
+
+    return read
+
+
+def build_register_file(chip_name: str, tables: list[dict]) -> object:
+    """Return an object whose attributes are the registers of all ``tables``."""
+    namespace: dict[str, object] = {"__slots__": ()}
+    for table in tables:
+        for name, (read, write) in table.items():
+            if name in namespace:
+                raise ValueError(f"{chip_name}: register {name} defined twice")
+            getter = (lambda _self, _r=read: _r()) if read else _wo(name)
+            setter = (lambda _self, v, _w=write: _w(v)) if write else _ro(name)
+            namespace[name] = property(getter, setter)
+    cls = type(f"{chip_name}Registers", (), namespace)
+    return cls()
