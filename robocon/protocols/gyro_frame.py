@@ -1,0 +1,27 @@
+"""Gyro board -> navigation board: the integrated angle, read over SSP (thesis 3.5.2).
+
+The gyro board is an SSP slave; it keeps its latest angle loaded in its TX FIFO
+as four 16-bit frames, and the navigation board clocks them out every 5 ms:
+
+    word 0      0x5AA5 header
+    words 1-2   angle, int32, 0.001 degree, CCW positive
+    word 3      16-bit sum of words 0..2
+"""
+
+HEADER = 0x5AA5
+WORDS = 4
+ANGLE_UNIT_DEG = 0.001
+
+
+def encode(angle: int) -> list[int]:
+    value = angle & 0xFFFFFFFF
+    words = [HEADER, value >> 16, value & 0xFFFF]
+    words.append(sum(words) & 0xFFFF)
+    return words
+
+
+def decode(words) -> int | None:
+    if len(words) != WORDS or words[0] != HEADER or sum(words[:3]) & 0xFFFF != words[3]:
+        return None
+    value = (words[1] << 16) | words[2]
+    return value - (1 << 32) if value & 0x80000000 else value

@@ -1,0 +1,72 @@
+"""The vision laptop's serial protocol (thesis 3.6.3: packets that start with 0xFF).
+
+    0xFF  type  len  payload[len]  sum      (sum: 8-bit sum of type..payload)
+
+The laptop sends a RESULT packet after every processed frame, continuously; the
+main board reads them only in vision mode. The main board may send a STATUS
+query; the laptop answers with a STATUS packet.
+
+RESULT payload (big-endian): flags u8 (bit0 white block seen), block x int16 mm,
+block y int16 mm (robot frame: x ahead, y left), line count u8, obstacle count u8,
+then that many (x int16 mm, y int16 mm) obstacle cell centres in the robot frame.
+STATUS payload: state u8 (0 idle, 1 running), frames processed u16.
+"""
+
+START = 0xFF
+TYPE_RESULT = 0x01
+TYPE_STATUS_QUERY = 0x10
+TYPE_STATUS = 0x11
+
+TYPE_NAMES = {TYPE_RESULT: "RESULT", TYPE_STATUS_QUERY: "STATUS?", TYPE_STATUS: "STATUS"}
+
+
+def encode(ptype: int, payload: bytes = b"") -> bytes:
+    body = bytes((ptype, len(payload))) + payload
+    return bytes((START,)) + body + bytes((sum(body) & 0xFF,))
+
+
+def result_payload(block: tuple[int, int] | None, lines: int, obstacles) -> bytes:
+    bx, by = block if block is not None else (0, 0)
+    out = bytes((1 if block is not None else 0,))
+    out += int(bx).to_bytes(2, "big", signed=True) + int(by).to_bytes(2, "big", signed=True)
+    out += bytes((lines & 0xFF, len(obstacles)))
+    for ox, oy in obstacles:
+        out += int(ox).to_bytes(2, "big", signed=True) + int(oy).to_bytes(2, "big", signed=True)
+    return out
+
+
+def parse_result(payload: bytes) -> dict:
+    s16 = lambda i: int.from_bytes(payload[i : i + 2], "big", signed=True)  # noqa: E731
+    n = payload[6]
+    return {
+        "block": (s16(1), s16(3)) if payload[0] & 1 else None,
+        "lines": payload[5],
+        "obstacles": [(s16(7 + 4 * i), s16(9 + 4 * i)) for i in range(n)],
+    }
+
+
+def status_payload(state: int, frames: int) -> bytes:
+    return bytes((state,)) + (frames & 0xFFFF).to_bytes(2, "big")
+
+
+class Parser:
+    """Byte-at-a-time receiver: returns (type, payload) when a packet completes."""
+
+    __slots__ = ("_buf",)
+
+    def __init__(self):
+        self._buf = bytearray()
+
+    def feed(self, value: int) -> tuple[int, bytes] | None:
+        buf = self._buf
+        if not buf:
+            if value == START:
+                buf.append(value)
+            return None
+        buf.append(value)
+        if len(buf) < 3 or len(buf) < 4 + buf[2]:
+            return None
+        body = bytes(buf[1:-1])
+        ok = sum(body) & 0xFF == buf[-1]
+        buf.clear()
+        return (body[0], body[2:]) if ok else None
