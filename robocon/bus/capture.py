@@ -1,0 +1,403 @@
+"""The capture file: a versioned, streamed, CRC-checked binary log of Records.
+
+Layout (all integers little-endian; docs/CAPTURE.md is the full description):
+
+    file    = b"RBCAP"  version:u16  header_len:u32  header:JSON  block*
+    block   = b"RBBK"  flags:u8  stored_len:u32  records:u32  crc32:u32  payload
+    payload = entry*            (zlib-compressed when flags & BLOCK_ZLIB)
+    entry   = code:u8 t_ns:i64 link:u16 src:u16 flags:u16 body   a record
+            | 0xFF len:u16 utf8                                  a string definition
+
+Names (links, nodes, sensors, wire lines, SPI slaves) are small integer ids into
+one string table. It starts as the header's ``links + nodes + sensors`` and grows
+by string-definition entries that the writer puts in the stream just before the
+first record that uses a new string, so the writer never has to know all names
+up front and a reader of the intact prefix always has every name it needs.
+
+``code`` is the record kind (records.UART .. records.SENSOR) for the fixed
+layouts below, or ``0x80 | kind`` for a record whose payload does not fit them
+(a None, a value out of range, a non-numeric sensor value): its payload is then
+written in a small tagged form so that every Record still comes back equal.
+"""
+
+import json
+import struct
+import zlib
+from collections.abc import Iterable, Iterator
+
+from robocon.bus.records import RS485, SENSOR, SPI, UART, WIRE, Record
+
+MAGIC = b"RBCAP"
+FORMAT_VERSION = 1
+BLOCK_MAGIC = b"RBBK"
+#: Block flag: the payload is zlib-compressed (level 1).
+BLOCK_ZLIB = 0x01
+#: A block is flushed once its uncompressed payload reaches this size.
+BLOCK_BYTES = 64 * 1024
+#: zlib level 1: measured (docs/CAPTURE.md) about 4x smaller for ~10% more write time.
+ZLIB_LEVEL = 1
+
+_FILE_HEAD = struct.Struct("<5sHI")
+_BLOCK_HEAD = struct.Struct("<4sBIII")
+
+_STRING_DEF = 0xFF
+_GENERIC = 0x80
+# Fixed-layout entries: common head t_ns, code, link, src, flags, then the kind's body.
+_S_UART = struct.Struct("<BqHHHHIB")  # value, baud, lcr (UART and RS485)
+_S_SPI = struct.Struct("<BqHHHHHHBB")  # mosi, miso, slave, bits, mode
+_S_WIRE = struct.Struct("<BqHHHBH")  # level, line
+_S_SENSOR = struct.Struct("<BqHHHHH")  # name, n values (bit 15: values were a list)
+_S_HEAD = struct.Struct("<BqHHH")
+_S_STRDEF = struct.Struct("<BH")
+_U16 = struct.Struct("<H")
+_LIST_BIT = 0x8000
+# Sensor values: one format character per value doubles as its tag.
+_VALUE_TAG = {int: "q", float: "d", bool: "?"}
+_MAX_STRINGS = 0xFFFF
+
+
+class CaptureError(ValueError):
+    """A capture file is damaged or is not a capture; ``offset`` is where, in bytes."""
+
+    def __init__(self, offset: int, message: str):
+        super().__init__(f"capture damaged at byte {offset}: {message}")
+        self.offset = offset
+
+
+def initial_strings(header: dict) -> list[str]:
+    """The string table a capture starts with: links, nodes, sensors (first wins)."""
+    seen: dict[str, None] = {}
+    for key in ("links", "nodes", "sensors"):
+        for name in header.get(key, ()):
+            seen.setdefault(name, None)
+    return list(seen)
+
+
+def encode_header(header: dict) -> bytes:
+    body = dict(header)
+    body["format_version"] = FORMAT_VERSION
+    text = json.dumps(body, sort_keys=True, separators=(",", ":"), ensure_ascii=False, allow_nan=False)
+    data = text.encode("utf-8")
+    return _FILE_HEAD.pack(MAGIC, FORMAT_VERSION, len(data)) + data
+
+
+# -- the tagged form for payloads that do not fit a fixed layout ----------------
+# N None, T/F bools, i int (length-prefixed signed big-endian), d float64,
+# s str, b bytes, ( tuple, [ list (u16 count then items).
+
+
+def _pack_value(v, out: bytearray) -> None:
+    if v is None:
+        out += b"N"
+    elif v is True or v is False:
+        out += b"T" if v else b"F"
+    elif isinstance(v, int):
+        raw = int(v).to_bytes((int(v).bit_length() + 8) // 8, "big", signed=True)
+        out += b"i" + _U16.pack(len(raw)) + raw
+    elif hasattr(v, "__index__") and not isinstance(v, float):  # numpy integers
+        _pack_value(v.__index__(), out)
+    elif isinstance(v, float):
+        out += b"d" + struct.pack("<d", v)
+    elif isinstance(v, str):
+        raw = v.encode("utf-8")
+        out += b"s" + _U16.pack(len(raw)) + raw
+    elif isinstance(v, (bytes, bytearray)):
+        out += b"b" + _U16.pack(len(v)) + bytes(v)
+    elif isinstance(v, (tuple, list)):
+        out += (b"(" if isinstance(v, tuple) else b"[") + _U16.pack(len(v))
+        for item in v:
+            _pack_value(item, out)
+    else:
+        raise ValueError(f"cannot capture a payload value of type {type(v).__name__}: {v!r}")
+
+
+def _unpack_value(buf, pos: int):
+    tag = buf[pos]
+    pos += 1
+    if tag == 0x4E:  # N
+        return None, pos
+    if tag == 0x54:  # T
+        return True, pos
+    if tag == 0x46:  # F
+        return False, pos
+    if tag == 0x64:  # d
+        return struct.unpack_from("<d", buf, pos)[0], pos + 8
+    (n,) = _U16.unpack_from(buf, pos)
+    pos += 2
+    if tag == 0x69:  # i
+        return int.from_bytes(buf[pos : pos + n], "big", signed=True), pos + n
+    if tag == 0x73:  # s
+        return bytes(buf[pos : pos + n]).decode("utf-8"), pos + n
+    if tag == 0x62:  # b
+        return bytes(buf[pos : pos + n]), pos + n
+    if tag in (0x28, 0x5B):  # ( [
+        items = []
+        for _ in range(n):
+            item, pos = _unpack_value(buf, pos)
+            items.append(item)
+        return (tuple(items) if tag == 0x28 else items), pos
+    raise ValueError(f"bad value tag {tag:#x}")
+
+
+class CaptureWriter:
+    """Streams Records into a capture file, one CRC-checked block at a time.
+
+    Identical header and records (and identical explicit ``flush()`` calls)
+    give identical bytes. At most one block (``BLOCK_BYTES`` plus one record)
+    is held in memory.
+    """
+
+    def __init__(self, path, header: dict, compress: bool = True):
+        self._compress = compress
+        self._file = open(path, "wb")
+        self._file.write(encode_header(header))
+        self._ids: dict[str, int] = {}
+        for name in initial_strings(header):
+            self._ids[name] = len(self._ids)
+        self._buf = bytearray()
+        self._count = 0
+        self.records_written = 0
+        self.closed = False
+
+    @property
+    def buffered_bytes(self) -> int:
+        """Bytes waiting in the current block (bounded by about BLOCK_BYTES)."""
+        return len(self._buf)
+
+    def _define(self, name) -> int:
+        if not isinstance(name, str):
+            raise ValueError(f"capture names must be str, got {name!r}")
+        ident = len(self._ids)
+        if ident >= _MAX_STRINGS:
+            raise ValueError("capture string table is full (65535 names)")
+        raw = name.encode("utf-8")
+        self._buf += _S_STRDEF.pack(_STRING_DEF, len(raw)) + raw
+        self._ids[name] = ident
+        return ident
+
+    def write(self, rec: Record) -> None:
+        t, kind, link, src, flags, p = rec
+        ids = self._ids
+        li = ids.get(link)
+        if li is None:
+            li = self._define(link)
+        si = ids.get(src)
+        if si is None:
+            si = self._define(src)
+        buf = self._buf
+        try:
+            if kind == SPI:
+                slave = ids.get(p[2])
+                if slave is None:
+                    slave = self._define(p[2])
+                buf += _S_SPI.pack(kind, t, li, si, flags, p[0], p[1], slave, p[3], p[4])
+            elif kind == UART or kind == RS485:
+                buf += _S_UART.pack(kind, t, li, si, flags, *p)
+            elif kind == WIRE:
+                line = ids.get(p[1])
+                if line is None:
+                    line = self._define(p[1])
+                buf += _S_WIRE.pack(kind, t, li, si, flags, p[0], line)
+            elif kind == SENSOR:
+                self._write_sensor(t, li, si, flags, p)
+            else:
+                raise struct.error("unknown kind")
+        except (struct.error, TypeError, KeyError, ValueError, IndexError, AttributeError):
+            self._write_generic(t, kind, li, si, flags, p)
+        self._count += 1
+        if len(buf) >= BLOCK_BYTES:
+            self._flush_block()
+
+    def _write_sensor(self, t, li, si, flags, p) -> None:
+        name, values = p
+        tags = "".join([_VALUE_TAG[type(v)] for v in values])
+        ni = self._ids.get(name)
+        if ni is None:
+            ni = self._define(name)
+        n = len(values) | (_LIST_BIT if type(values) is list else 0)
+        if type(values) not in (list, tuple) or len(values) >= _LIST_BIT:
+            raise struct.error("values must be a short tuple or list")
+        buf = self._buf
+        mark = len(buf)
+        buf += _S_SENSOR.pack(SENSOR, t, li, si, flags, ni, n)
+        buf += tags.encode("ascii")
+        try:
+            buf += struct.pack("<" + tags, *values)
+        except struct.error:
+            del buf[mark:]
+            raise
+
+    def _write_generic(self, t, kind, li, si, flags, p) -> None:
+        if not (isinstance(kind, int) and 0 <= kind < _STRING_DEF - _GENERIC):
+            raise ValueError(f"record kind must be an int 0..126, got {kind!r}")
+        out = bytearray(_S_HEAD.pack(_GENERIC | kind, t, li, si, flags))
+        _pack_value(p, out)
+        self._buf += out
+
+    def write_many(self, recs: Iterable[Record]) -> None:
+        write = self.write
+        for rec in recs:
+            write(rec)
+
+    def _flush_block(self) -> None:
+        if not self._count and not self._buf:
+            return
+        payload = bytes(self._buf)
+        flags = 0
+        if self._compress:
+            payload = zlib.compress(payload, ZLIB_LEVEL)
+            flags = BLOCK_ZLIB
+        head = _BLOCK_HEAD.pack(BLOCK_MAGIC, flags, len(payload), self._count, zlib.crc32(payload))
+        self._file.write(head)
+        self._file.write(payload)
+        self.records_written += self._count
+        self._buf.clear()
+        self._count = 0
+
+    def flush(self) -> None:
+        """End the current block and push it to the OS."""
+        self._flush_block()
+        self._file.flush()
+
+    def close(self) -> None:
+        if self.closed:
+            return
+        self._flush_block()
+        self._file.close()
+        self.closed = True
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()
+
+
+class CaptureReader:
+    """Reads a capture: ``.header`` at once, records block by block on iteration.
+
+    A damaged file yields every record of its intact blocks, then raises
+    CaptureError naming the byte offset and the damage.
+    """
+
+    def __init__(self, path):
+        self.path = path
+        with open(path, "rb") as f:
+            head = f.read(_FILE_HEAD.size)
+            if len(head) < len(MAGIC) or head[: len(MAGIC)] != MAGIC:
+                raise CaptureError(0, "not a robocon capture (bad magic)")
+            if len(head) < _FILE_HEAD.size:
+                raise CaptureError(len(head), "truncated file header")
+            _, version, n = _FILE_HEAD.unpack(head)
+            if version != FORMAT_VERSION:
+                raise CaptureError(len(MAGIC), f"unsupported format version {version} (this reader: {FORMAT_VERSION})")
+            raw = f.read(n)
+            if len(raw) < n:
+                raise CaptureError(_FILE_HEAD.size + len(raw), f"truncated header: {n} bytes declared, {len(raw)} present")
+        try:
+            header = json.loads(raw.decode("utf-8"))
+        except (UnicodeDecodeError, json.JSONDecodeError) as e:
+            raise CaptureError(_FILE_HEAD.size, f"bad header JSON: {e}") from None
+        if not isinstance(header, dict):
+            raise CaptureError(_FILE_HEAD.size, "bad header JSON: not an object")
+        self.header: dict = header
+        self._data_offset = _FILE_HEAD.size + n
+
+    @property
+    def links(self) -> list[str]:
+        return list(self.header.get("links", ()))
+
+    def __iter__(self) -> Iterator[Record]:
+        strings = initial_strings(self.header)
+        with open(self.path, "rb") as f:
+            f.seek(self._data_offset)
+            offset = self._data_offset
+            while True:
+                head = f.read(_BLOCK_HEAD.size)
+                if not head:
+                    return
+                if len(head) < _BLOCK_HEAD.size:
+                    raise CaptureError(offset, f"truncated block header ({len(head)} of {_BLOCK_HEAD.size} bytes)")
+                magic, flags, n, count, crc = _BLOCK_HEAD.unpack(head)
+                if magic != BLOCK_MAGIC:
+                    raise CaptureError(offset, "bad block magic")
+                payload = f.read(n)
+                if len(payload) < n:
+                    raise CaptureError(offset, f"truncated block: {n} payload bytes declared, {len(payload)} present")
+                if zlib.crc32(payload) != crc:
+                    raise CaptureError(offset, f"CRC mismatch in block of {n} bytes")
+                if flags & BLOCK_ZLIB:
+                    try:
+                        payload = zlib.decompress(payload)
+                    except zlib.error as e:
+                        raise CaptureError(offset, f"corrupt compressed block: {e}") from None
+                try:
+                    recs = _decode_block(payload, strings)
+                except (struct.error, IndexError, ValueError, UnicodeDecodeError) as e:
+                    raise CaptureError(offset, f"bad record in block: {e}") from None
+                if len(recs) != count:
+                    raise CaptureError(offset, f"block declares {count} records, holds {len(recs)}")
+                yield from recs
+                offset += _BLOCK_HEAD.size + n
+
+
+_UNPACK_UART = _S_UART.unpack_from
+_UNPACK_SPI = _S_SPI.unpack_from
+_UNPACK_WIRE = _S_WIRE.unpack_from
+_UNPACK_SENSOR = _S_SENSOR.unpack_from
+_UNPACK_HEAD = _S_HEAD.unpack_from
+_N_UART = _S_UART.size
+_N_SPI = _S_SPI.size
+_N_WIRE = _S_WIRE.size
+_N_SENSOR = _S_SENSOR.size
+_N_HEAD = _S_HEAD.size
+_N_STRDEF = _S_STRDEF.size
+_VALUE_STRUCTS: dict[bytes, struct.Struct] = {}
+
+
+def _decode_block(buf: bytes, strings: list[str]) -> list[Record]:
+    """Records of one block; string definitions extend ``strings`` in place."""
+    out = []
+    append = out.append
+    pos = 0
+    end = len(buf)
+    while pos < end:
+        code = buf[pos]
+        if code == UART or code == RS485:
+            k, t, li, si, fl, value, baud, lcr = _UNPACK_UART(buf, pos)
+            append(Record(t, k, strings[li], strings[si], fl, (value, baud, lcr)))
+            pos += _N_UART
+        elif code == SPI:
+            k, t, li, si, fl, mosi, miso, slave, bits, mode = _UNPACK_SPI(buf, pos)
+            append(Record(t, k, strings[li], strings[si], fl, (mosi, miso, strings[slave], bits, mode)))
+            pos += _N_SPI
+        elif code == WIRE:
+            k, t, li, si, fl, level, line = _UNPACK_WIRE(buf, pos)
+            append(Record(t, k, strings[li], strings[si], fl, (level, strings[line])))
+            pos += _N_WIRE
+        elif code == SENSOR:
+            k, t, li, si, fl, ni, n = _UNPACK_SENSOR(buf, pos)
+            pos += _N_SENSOR
+            count = n & ~_LIST_BIT
+            tags = buf[pos : pos + count]
+            pos += count
+            fmt = _VALUE_STRUCTS.get(tags)
+            if fmt is None:
+                fmt = _VALUE_STRUCTS[tags] = struct.Struct("<" + tags.decode("ascii"))
+            values = fmt.unpack_from(buf, pos)
+            pos += fmt.size
+            append(Record(t, k, strings[li], strings[si], fl, (strings[ni], list(values) if n & _LIST_BIT else values)))
+        elif code == _STRING_DEF:
+            (n,) = _U16.unpack_from(buf, pos + 1)
+            pos += _N_STRDEF
+            if pos + n > end:
+                raise ValueError("string definition runs past the block")
+            strings.append(bytes(buf[pos : pos + n]).decode("utf-8"))
+            pos += n
+        elif code & _GENERIC:
+            _, t, li, si, fl = _UNPACK_HEAD(buf, pos)
+            payload, pos = _unpack_value(buf, pos + _N_HEAD)
+            append(Record(t, code & ~_GENERIC, strings[li], strings[si], fl, payload))
+        else:
+            raise ValueError(f"bad entry code {code:#x} at payload byte {pos}")
+    return out
