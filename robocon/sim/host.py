@@ -1,0 +1,215 @@
+"""A board host: one chip, its local devices and its firmware, behind the lockstep protocol.
+
+The host is the same object whether it lives in its own process or in the hub's:
+``run(t_end, deliveries)`` queues the deliveries on the chip's ports, runs the
+chip up to ``t_end`` and returns the board's outputs as Records together with the
+time of its next own event. Which chip port feeds which link is read from the
+wiring once, into a table of small converters, so the per-output work is one dict
+lookup and one tuple.
+"""
+
+import importlib
+
+from robocon.bus.records import CFG, LOAD, RS485, SENSOR, SPI, UART, WIRE, Record
+from robocon.bus.spi import SpiMasterEndpoint
+from robocon.sim.wiring import split_end
+
+RECORD_PORT = "__record__"  # outputs that are already Records (SPI master endpoints)
+
+
+def _chip_class(chip: str):
+    if chip == "LPC2131":
+        from robocon.chips.lpc213x.chip import Lpc2131 as cls
+    elif chip == "LPC2138":
+        from robocon.chips.lpc213x.chip import Lpc2138 as cls
+    elif chip == "ATmega128":
+        from robocon.chips.atmega128.chip import Atmega128 as cls
+    else:
+        from robocon.chips.eeepc import EeePc as cls
+    return cls
+
+
+def load_object(spec: str):
+    module, _, name = spec.partition(":")
+    return getattr(importlib.import_module(module), name)
+
+
+class BoardHost:
+    """Build one board from the wiring and run it quantum by quantum."""
+
+    def __init__(self, name: str, wiring: dict, seed: int, config: dict | None = None):
+        self.name = name
+        spec = wiring["boards"][name]
+        self.chip = _chip_class(spec["chip"])(name)
+        self.mcu = self.chip.mcu
+        self.devices = {}
+        self._converters: dict[str, object] = {RECORD_PORT: None}
+        self._slave_format: dict[str, tuple[int, int]] = {}
+        for dev in spec.get("devices", []):
+            self.devices[dev["name"]] = self._build_device(dev)
+        for link in wiring["links"]:
+            self._wire_link(link)
+        self._wire_sensors(spec.get("sensors", {}))
+        self.firmware = load_object(spec["firmware"])(self.chip)
+        self.mcu.start(self.firmware.main())
+
+    # -- building -------------------------------------------------------------
+    def _build_device(self, dev: dict):
+        if dev["model"] == "ADS1255":
+            from robocon.chips.ads1255 import Ads1255
+
+            adc = Ads1255(self.mcu)
+            adc.on_drdy = self._pin_driver(dev["drdy"])
+            self._follow_pin(dev["cs"], adc.select)
+            return adc
+        from robocon.chips.encoder_board import EncoderBoard
+
+        board = EncoderBoard(self.mcu)
+        board.on_dir_left = self._pin_driver(dev["dir_left"])
+        board.on_dir_right = self._pin_driver(dev["dir_right"])
+        self._follow_pin(dev["cs"], board.select)
+        return board
+
+    def _pin_driver(self, pin: str):
+        """A callable that drives one of this chip's input pins from a local device."""
+        gpio = self.chip.gpio
+        number = int(pin.split(".")[1])
+        return lambda level: gpio.drive_input(number, level)
+
+    def _follow_pin(self, pin: str, fn) -> None:
+        """Call ``fn(level)`` synchronously whenever this chip's output ``pin`` changes."""
+        self.chip.gpio.watch_output(int(pin.split(".")[1]), fn)
+
+    def _pin_level(self, pin: str):
+        gpio = self.chip.gpio
+        number = int(pin.split(".")[1])
+        return lambda: gpio.pin_level(number)
+
+    def _mine(self, end: str) -> str | None:
+        node, port = split_end(end, "wiring")
+        return port if node == self.name else None
+
+    def _wire_link(self, link: dict) -> None:
+        name, kind = link["name"], link["kind"]
+        conv = self._converters
+        me = self.name
+        if kind in ("uart", "rs485"):
+            rkind = UART if kind == "uart" else RS485
+            ends = link["ends"] if kind == "uart" else [n["end"] for n in link["nodes"]]
+            for end in ends:
+                port = self._mine(end)
+                if port is not None:
+                    conv[port] = _serial_converter(rkind, name, me)
+            if kind == "rs485":
+                for node in link["nodes"]:
+                    port = self._mine(node["de"])
+                    if port is not None:
+                        conv[port] = _wire_converter(name, me, "de")
+        elif kind == "wire":
+            port = self._mine(link["from"])
+            if port is not None:
+                conv[port] = _wire_converter(name, me, "")
+        else:
+            self._wire_spi(link)
+
+    def _wire_spi(self, link: dict) -> None:
+        name, me = link["name"], self.name
+        master_port = self._mine(link["master"])
+        if master_port is not None:
+            endpoint = SpiMasterEndpoint(
+                name,
+                me,
+                emit=lambda rec: self.mcu.emit(RECORD_PORT, rec),
+                now=lambda: self.mcu.now,
+                ssel_level=self._ssel_reader(link),
+            )
+            for slave in link["slaves"]:
+                ssel_port = self._mine(slave["ssel"])
+                self._converters[ssel_port] = _wire_converter(name, me, f"ssel_{slave['name']}")
+                if slave.get("local"):
+                    endpoint.add_local_slave(slave["name"], self.devices[slave["name"]])
+                else:
+                    endpoint.add_remote_slave(slave["name"])
+                    self.mcu.add_port(
+                        f"{name}.{slave['name']}",
+                        lambda payload, s=slave["name"]: endpoint.on_remote(s, payload),
+                    )
+            getattr(self.chip, master_port.lower()).attach(endpoint)
+        for slave in link["slaves"]:
+            if slave.get("local"):
+                continue
+            port = self._mine(slave["end"])
+            if port is not None:
+                self._converters[port] = self._slave_converter(name, slave["name"], port)
+
+    def _ssel_reader(self, link: dict):
+        readers = {s["name"]: self._pin_level(split_end(s["ssel"], "wiring")[1]) for s in link["slaves"]}
+        return lambda slave: readers[slave]()
+
+    def _slave_converter(self, link: str, slave: str, port: str):
+        fmt = self._slave_format
+        fmt[port] = (8, 0)
+        me = self.name
+
+        def convert(t, payload):
+            if payload[0] == "load":
+                bits, mode = fmt[port]
+                return Record(t, SPI, link, me, LOAD, (0, payload[1], slave, bits, mode))
+            fmt[port] = (payload[1], payload[2])
+            return Record(t, SPI, link, me, CFG, (0, 0, slave, payload[1], payload[2]))
+
+        return convert
+
+    def _wire_sensors(self, sensors: dict) -> None:
+        for port, target in sensors.items():
+            if isinstance(target, list):
+                drivers = [self._pin_driver(pin) for pin in target]
+
+                def set_pins(values, drivers=drivers):
+                    for drive, level in zip(drivers, values):
+                        drive(level)
+
+                self.mcu.add_port(port, set_pins)
+            else:
+                self.mcu.add_port(port, self.devices[target].sensor_input)
+
+    # -- running --------------------------------------------------------------
+    def run(self, t_end: int, deliveries) -> tuple[list, int]:
+        mcu = self.mcu
+        for t, port, payload in deliveries:
+            mcu.deliver(t, port, payload)
+        mcu.run_until(t_end)
+        return self._records(mcu.take_outputs()), mcu.next_time()
+
+    def _records(self, outputs) -> list:
+        conv = self._converters
+        out = []
+        for t, port, payload in outputs:
+            if port == RECORD_PORT:
+                out.append(payload)
+                continue
+            fn = conv.get(port)
+            if fn is not None:
+                out.append(fn(t, payload))
+        return out
+
+    def report(self) -> dict:
+        """The firmware's variables of interest (for the summary and tests)."""
+        return self.firmware.report()
+
+
+def _serial_converter(kind: int, link: str, node: str):
+    def convert(t, payload):
+        if payload[0] == "tx":
+            return Record(t, kind, link, node, 0, (payload[1], payload[2], payload[3]))
+        return Record(t, kind, link, node, CFG, (0, payload[1], payload[2]))
+
+    return convert
+
+
+def _wire_converter(link: str, node: str, line: str):
+    return lambda t, level: Record(t, WIRE, link, node, 0, (level, line))
+
+
+def sensor_record(t: int, board: str, port: str, values: tuple) -> Record:
+    return Record(t, SENSOR, "world", board, 0, (port, values))

@@ -1,0 +1,134 @@
+"""The lockstep hub: quantum by quantum, world, devices, boards and links.
+
+For the quantum [T, T+Q) the hub
+
+1. runs the hub-side devices (the motor control boxes) on their deliveries; their
+   set-points reach the world with their own times;
+2. steps the world to T+Q and turns its sensor samples into deliveries and
+   SENSOR records;
+3. grants the boards the quantum: every board that has a delivery in it or an
+   event of its own before T+Q (a board with neither would do nothing);
+4. merges all records of the quantum in time order, writes them to the capture
+   and feeds them to the links, whose deliveries land one quantum later.
+
+A cross-board effect is thus exactly one quantum late, never early; inside a
+board, timing is exact (docs/ARCHITECTURE.md).
+"""
+
+from heapq import heappop, heappush, merge
+from operator import itemgetter
+
+from robocon.sim.host import sensor_record
+from robocon.units import NEVER
+
+_by_time = itemgetter(0)
+
+
+class Hub:
+    def __init__(self, boards, devices, links, world, capture, quantum_ns: int, stops=None):
+        self.boards = list(boards)  # LocalNode / RemoteNode, in wiring order
+        self.devices = list(devices)  # hosts run in the hub, before the world
+        self.links = {link.name: link for link in links}
+        self.world = world
+        self.capture = capture
+        self.quantum = quantum_ns
+        self.now = 0
+        self.records_written = 0
+        self._stops = dict(stops or {})  # board -> virtual time it stops (fault injection)
+        self._next = {node.name: 0 for node in self.boards + self.devices}
+        self._pending: list = []  # heap of (t, seq, node, port, payload)
+        self._seq = 0
+        self._busy_links: dict = {}  # ordered, so flush order is deterministic
+
+    def run(self, t_stop: int, progress=None) -> None:
+        """Advance the whole robot to virtual time ``t_stop`` (a multiple of the quantum)."""
+        q = self.quantum
+        while self.now < t_stop:
+            self.step(self.now + q)
+            if progress is not None:
+                progress(self.now)
+
+    def step(self, t1: int) -> None:
+        due = self._take_due(t1)
+        outputs = []
+        for dev in self.devices:
+            d = due.get(dev.name)
+            if d or self._next[dev.name] < t1:
+                recs, self._next[dev.name] = dev.run(t1, d or ())
+                if recs:
+                    outputs.append(recs)
+        world = self.world
+        world.step_to(t1)
+        sensors = []
+        for t, board, port, values in world.take_samples():
+            due.setdefault(board, []).append((t, port, values))
+            sensors.append(sensor_record(t, board, port, values))
+        granted = []
+        nxt = self._next
+        for node in self.boards:
+            name = node.name
+            d = due.get(name)
+            if (d or nxt[name] < t1) and self._running(name, t1):
+                node.grant(t1, d or [])
+                granted.append(node)
+        for node in granted:
+            recs, nxt[node.name] = node.collect()
+            if recs:
+                outputs.append(recs)
+        self._route(outputs, sensors, t1)
+        self.now = t1
+
+    def _running(self, name: str, t1: int) -> bool:
+        stop = self._stops.get(name)
+        return stop is None or t1 <= stop
+
+    def _take_due(self, t1: int) -> dict:
+        due: dict = {}
+        pending = self._pending
+        while pending and pending[0][0] < t1:
+            t, _seq, node, port, payload = heappop(pending)
+            due.setdefault(node, []).append((t, port, payload))
+        return due
+
+    def _route(self, outputs, sensors, t1: int) -> None:
+        if len(outputs) == 1 and not sensors:
+            records = outputs[0]
+        else:
+            records = list(merge(*outputs, sensors, key=_by_time))
+        links = self.links
+        busy = self._busy_links
+        for rec in records:
+            link = rec.link
+            if link != "world":
+                links[link].feed(rec)
+                busy[link] = True
+        notes = []
+        still_busy = {}
+        latency = self.quantum
+        pending = self._pending
+        for name in busy:
+            link = links[name]
+            deliveries, annotations = link.flush(t1)
+            for t, node, port, payload in deliveries:
+                t += latency
+                if t < t1:
+                    t = t1
+                self._seq += 1
+                heappush(pending, (t, self._seq, node, port, payload))
+            if annotations:
+                notes.extend(annotations)
+            if link.holding():
+                still_busy[name] = True
+        self._busy_links = still_busy
+        if notes:
+            records = sorted([*records, *notes], key=_by_time)
+        if records:
+            self.capture.write_many(records)
+            self.records_written += len(records)
+
+    def idle_until(self) -> int:
+        """Earliest time any node will act by itself (for tests and diagnostics)."""
+        t = min(self._next.values(), default=NEVER)
+        if self._pending:
+            t = min(t, self._pending[0][0])
+        return t

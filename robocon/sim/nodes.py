@@ -1,0 +1,244 @@
+"""Where a board runs: in the hub's process or in a process of its own.
+
+Both kinds of node offer the hub the same two calls, so the hub has one code
+path for both modes: ``grant(t_end, deliveries)`` starts the board on a quantum
+and ``collect()`` returns its records and the time of its next own event. A
+local node does the work in ``grant``; a remote node sends the grant down a pipe
+in ``grant`` and waits for the answer in ``collect``, so that all remote boards
+of a quantum run at once.
+
+A board that raises, dies or stops answering becomes a ``BoardFault`` that names
+the board, the virtual time and the cause. Stopping to answer is judged by a
+wall-clock watchdog: the one use of wall time in the simulator, which only ever
+aborts a match and never changes what it computes.
+"""
+
+import marshal
+import multiprocessing
+import os
+import signal
+import traceback
+
+from robocon.bus.records import Record
+from robocon.units import fmt_time
+
+DEFAULT_WATCHDOG_S = 10.0
+
+_OK, _ERROR, _REPORT, _READY = 0, 1, 2, 3
+_REPORT_REQUEST = -1
+
+
+class BoardFault(Exception):
+    """A board's firmware raised, its process died, or it stopped answering."""
+
+    def __init__(self, board: str, t_ns: int, cause: str, log: str = ""):
+        super().__init__(f"board {board} failed at {fmt_time(t_ns)}: {cause}")
+        self.board, self.t_ns, self.cause, self.log = board, t_ns, cause, log
+
+
+class _Hung(BaseException):
+    """Raised inside a local board by the watchdog's signal handler."""
+
+
+def _firmware_error(board: str, t_ns: int, exc: BaseException) -> BoardFault:
+    tb = "".join(traceback.format_exception(exc))
+    return BoardFault(board, t_ns, f"firmware raised {type(exc).__name__}: {exc}", tb)
+
+
+class LocalNode:
+    """A board hosted in the hub's own process."""
+
+    remote = False
+
+    def __init__(self, name: str, host, watchdog=None):
+        self.name = name
+        self.host = host
+        self._watchdog = watchdog
+        self._result = None
+
+    def grant(self, t_end: int, deliveries) -> None:
+        dog = self._watchdog
+        try:
+            if dog is not None:
+                dog.arm(self.name)
+            self._result = self.host.run(t_end, deliveries)
+        except _Hung:
+            raise BoardFault(self.name, self.host.mcu.now, dog.cause()) from None
+        except Exception as exc:
+            raise _firmware_error(self.name, self.host.mcu.now, exc) from None
+        finally:
+            if dog is not None:
+                dog.disarm()
+
+    def collect(self):
+        return self._result
+
+    def report(self) -> dict:
+        return self.host.report()
+
+    def close(self) -> None:
+        pass
+
+
+class Watchdog:
+    """Aborts a local board that keeps the hub's thread longer than ``limit_s`` of wall time.
+
+    A periodic interval timer (SIGALRM) ticks a counter; arming a grant costs two
+    attribute writes, so the watchdog is nearly free on the hot path.
+    """
+
+    TICK_S = 0.25
+
+    def __init__(self, limit_s: float = DEFAULT_WATCHDOG_S):
+        self.limit_ticks = max(1, round(limit_s / self.TICK_S))
+        self.limit_s = limit_s
+        self._ticks = 0
+        self._armed_at = None
+        self._board = None
+        self._previous = None
+
+    def start(self) -> None:
+        self._previous = signal.signal(signal.SIGALRM, self._tick)
+        signal.setitimer(signal.ITIMER_REAL, self.TICK_S, self.TICK_S)
+
+    def stop(self) -> None:
+        signal.setitimer(signal.ITIMER_REAL, 0, 0)
+        if self._previous is not None:
+            signal.signal(signal.SIGALRM, self._previous)
+            self._previous = None
+
+    def arm(self, board: str) -> None:
+        self._board = board
+        self._armed_at = self._ticks
+
+    def disarm(self) -> None:
+        self._armed_at = None
+
+    def cause(self) -> str:
+        return f"no progress for {self.limit_s:g} s of wall time (firmware never yields?)"
+
+    def _tick(self, _signum, _frame) -> None:
+        self._ticks += 1
+        if self._armed_at is not None and self._ticks - self._armed_at >= self.limit_ticks:
+            self._armed_at = None
+            raise _Hung()
+
+
+class RemoteNode:
+    """A board in its own OS process, spoken to over a pipe."""
+
+    remote = True
+
+    def __init__(self, name: str, process, conn, watchdog_s: float):
+        self.name = name
+        self.process = process
+        self.conn = conn
+        self.watchdog_s = watchdog_s
+        self.t_granted = 0
+
+    def grant(self, t_end: int, deliveries) -> None:
+        self.t_granted = t_end
+        try:
+            self.conn.send_bytes(marshal.dumps((t_end, deliveries)))
+        except (BrokenPipeError, OSError):
+            raise self._death() from None
+
+    def collect(self):
+        status, a, b = self._receive()
+        if status == _OK:
+            return [Record._make(r) for r in a], b
+        raise BoardFault(self.name, b[0], a, b[1])
+
+    def wait_ready(self) -> None:
+        status, a, b = self._receive()
+        if status != _READY:
+            raise BoardFault(self.name, 0, a, b[1])
+
+    def report(self) -> dict:
+        self.grant(_REPORT_REQUEST, [])
+        status, a, b = self._receive()
+        if status != _REPORT:
+            raise BoardFault(self.name, b[0], a, b[1])
+        return a
+
+    def _receive(self):
+        conn = self.conn
+        try:
+            if not conn.poll(self.watchdog_s):
+                self.kill()
+                raise BoardFault(
+                    self.name,
+                    self.t_granted,
+                    f"no answer for {self.watchdog_s:g} s of wall time (firmware never yields?)",
+                )
+            return marshal.loads(conn.recv_bytes())
+        except (EOFError, OSError):
+            raise self._death() from None
+
+    def _death(self) -> BoardFault:
+        self.process.join(1.0)
+        code = self.process.exitcode
+        if code is not None and code < 0:
+            how = f"its process was killed by signal {-code} ({signal.Signals(-code).name})"
+        elif code is not None:
+            how = f"its process exited with status {code}"
+        else:
+            how = "its process stopped answering"
+        return BoardFault(self.name, self.t_granted, how)
+
+    def kill(self) -> None:
+        if self.process.is_alive():
+            self.process.kill()
+        self.process.join(2.0)
+
+    def close(self) -> None:
+        try:
+            self.conn.close()
+        except OSError:
+            pass
+        self.process.join(1.0)
+        if self.process.is_alive():
+            self.kill()
+
+
+def _board_process(conn, others, make_host) -> None:
+    """Main function of a board's process: build the host, then serve grants."""
+    for other in others:
+        other.close()  # so that each board sees the hub's death as EOF on its own pipe
+    signal.signal(signal.SIGINT, signal.SIG_IGN)  # the hub decides when a match stops
+    host = None
+    try:
+        host = make_host()
+        conn.send_bytes(marshal.dumps((_READY, None, None)))
+        while True:
+            t_end, deliveries = marshal.loads(conn.recv_bytes())
+            if t_end == _REPORT_REQUEST:
+                conn.send_bytes(marshal.dumps((_REPORT, host.report(), None)))
+                continue
+            records, next_t = host.run(t_end, deliveries)
+            conn.send_bytes(marshal.dumps((_OK, [tuple(r) for r in records], next_t)))
+    except (EOFError, BrokenPipeError, KeyboardInterrupt):
+        return
+    except Exception as exc:
+        now = host.mcu.now if host is not None else 0
+        cause = f"firmware raised {type(exc).__name__}: {exc}"
+        log = "".join(traceback.format_exception(exc))
+        try:
+            conn.send_bytes(marshal.dumps((_ERROR, cause, (now, log))))
+        except OSError:
+            pass
+    finally:
+        os._exit(0)
+
+
+def start_remote(name: str, make_host, watchdog_s: float, others: list) -> RemoteNode:
+    """Fork a process for board ``name``; ``make_host()`` builds its BoardHost there."""
+    ctx = multiprocessing.get_context("fork")
+    parent, child = ctx.Pipe(duplex=True)
+    inherited = [parent] + [n.conn for n in others]
+    process = ctx.Process(
+        target=_board_process, args=(child, inherited, make_host), name=f"robocon-{name}", daemon=True
+    )
+    process.start()
+    child.close()
+    return RemoteNode(name, process, parent, watchdog_s)
