@@ -1,0 +1,150 @@
+"""Names the protocol frames in a stream of Records, for `robocon capture show`.
+
+The layouts and parsers are protocols/*; this module only decides which bytes
+or words go to which parser, as each receiving node's C would see them:
+
+- RS-485 characters go, per transmitting node, through ``rs485.Parser``;
+- UART characters go, per transmitting node, through ``vision.Parser`` (the
+  vision link is the only UART crossing a board boundary, thesis 3.6.3);
+- SPI frames: the nav board is the SSP master, so a nav frame (thesis 4.2.1)
+  travels on MOSI to its slave and a gyro frame (thesis 3.5.2) on MISO from its
+  slave. Per (link, slave) the last words of each direction are kept and a
+  frame is named when they decode; the window then starts afresh.
+
+Configuration records, slave loads and characters a fault injector dropped do
+not reach a receiver's parser, so they are not decoded.
+"""
+
+from robocon.bus.records import CFG, DROPPED, LOAD, RS485, SPI, UART, Record
+from robocon.protocols import gyro_frame, nav_frame, rs485, vision
+
+_NOT_TRAFFIC = CFG | LOAD | DROPPED
+
+
+class FrameDecoder:
+    """Feed records in time order; ``feed`` returns the frames each one completes."""
+
+    def __init__(self):
+        self._rs485: dict[tuple[str, str], rs485.Parser] = {}
+        self._vision: dict[tuple[str, str], vision.Parser] = {}
+        self._mosi: dict[tuple[str, str], list[int]] = {}
+        self._miso: dict[tuple[str, str], list[int]] = {}
+
+    def feed(self, rec: Record) -> list[dict]:
+        if rec.flags & _NOT_TRAFFIC:
+            return []
+        kind = rec.kind
+        if kind == RS485:
+            parser = self._rs485.get((rec.link, rec.src))
+            if parser is None:
+                parser = self._rs485[(rec.link, rec.src)] = rs485.Parser()
+            msg = parser.feed(rec.payload[0] & 0xFF)
+            return [rs485_message(*msg)] if msg else []
+        if kind == UART:
+            parser = self._vision.get((rec.link, rec.src))
+            if parser is None:
+                parser = self._vision[(rec.link, rec.src)] = vision.Parser()
+            packet = parser.feed(rec.payload[0] & 0xFF)
+            return [vision_packet(*packet)] if packet else []
+        if kind == SPI:
+            mosi, miso, slave, _bits, _mode = rec.payload
+            out = []
+            words = _push(self._mosi, (rec.link, slave), mosi, nav_frame.WORDS)
+            frame = nav_frame.decode(words)
+            if frame is not None:
+                words.clear()
+                angle, left, right = frame
+                out.append({
+                    "protocol": "nav_frame",
+                    "angle": angle,
+                    "mileage_left": left,
+                    "mileage_right": right,
+                    "angle_deg": angle * nav_frame.ANGLE_UNIT_DEG,
+                    "mileage_left_mm": left * nav_frame.MILEAGE_UNIT_MM,
+                    "mileage_right_mm": right * nav_frame.MILEAGE_UNIT_MM,
+                })
+            words = _push(self._miso, (rec.link, slave), miso, gyro_frame.WORDS)
+            angle = gyro_frame.decode(words)
+            if angle is not None:
+                words.clear()
+                out.append({"protocol": "gyro_frame", "angle": angle, "angle_deg": angle * gyro_frame.ANGLE_UNIT_DEG})
+            return out
+        return []
+
+
+def _push(windows: dict, key, word: int, size: int) -> list[int]:
+    words = windows.get(key)
+    if words is None:
+        words = windows[key] = []
+    words.append(word)
+    if len(words) > size:
+        del words[0]
+    return words
+
+
+def rs485_message(addr: int, cmd: int, payload: bytes) -> dict:
+    reply = bool(addr & rs485.REPLY)
+    node = addr & ~rs485.REPLY
+    out = {
+        "protocol": "rs485",
+        "reply": reply,
+        "node": rs485.NODE_NAMES.get(node, f"{node:#04x}"),
+        "addr": node,
+        "command": rs485.CMD_NAMES.get(cmd, f"{cmd:#04x}"),
+        "payload": payload.hex(),
+    }
+    if cmd == rs485.CMD_SPEED and not reply and len(payload) >= 2:
+        out["speed_mm_s"] = rs485.speed_from_payload(payload)
+    elif cmd == rs485.CMD_ACTION and not reply and payload:
+        out["action"] = payload[0]
+    return out
+
+
+def vision_packet(ptype: int, payload: bytes) -> dict:
+    out = {"protocol": "vision", "type": vision.TYPE_NAMES.get(ptype, f"{ptype:#04x}"), "payload": payload.hex()}
+    if ptype == vision.TYPE_RESULT:
+        try:
+            result = vision.parse_result(payload)
+        except IndexError:
+            out["error"] = "short RESULT payload"
+            return out
+        out["block"] = list(result["block"]) if result["block"] is not None else None
+        out["lines"] = result["lines"]
+        out["obstacles"] = [list(o) for o in result["obstacles"]]
+    elif ptype == vision.TYPE_STATUS and len(payload) >= 3:
+        # the inverse of vision.status_payload: state u8, frames processed u16 big-endian
+        out["state"] = payload[0]
+        out["frames"] = int.from_bytes(payload[1:3], "big")
+    return out
+
+
+def describe(frame: dict) -> str:
+    """One human line for a decoded frame."""
+    p = frame["protocol"]
+    if p == "nav_frame":
+        return (
+            f"nav frame: angle {frame['angle_deg']:.3f} deg, mileage "
+            f"L {frame['mileage_left_mm']:.2f} mm R {frame['mileage_right_mm']:.2f} mm"
+        )
+    if p == "gyro_frame":
+        return f"gyro frame: angle {frame['angle_deg']:.3f} deg"
+    if p == "rs485":
+        what = "reply from" if frame["reply"] else "command to"
+        text = f"rs485 {frame['command']} {what} {frame['node']}"
+        if "speed_mm_s" in frame:
+            text += f": speed {frame['speed_mm_s']} mm/s"
+        elif "action" in frame:
+            text += f": action {frame['action']}"
+        elif frame["payload"]:
+            text += f": payload {frame['payload']}"
+        return text
+    text = f"vision {frame['type']}"
+    if "error" in frame:
+        return f"{text}: {frame['error']}"
+    if "lines" in frame:
+        block = "none" if frame["block"] is None else f"({frame['block'][0]}, {frame['block'][1]}) mm"
+        obstacles = " ".join(f"({x}, {y})" for x, y in frame["obstacles"]) or "none"
+        return f"{text}: block {block}, lines {frame['lines']}, obstacles {obstacles}"
+    if "state" in frame:
+        return f"{text}: state {frame['state']}, frames {frame['frames']}"
+    return text
