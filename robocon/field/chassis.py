@@ -1,0 +1,146 @@
+"""The double-lift flipping robot's chassis as a pymunk body (thesis 2.3, 4.3.4).
+
+Body frame: origin at the midpoint of the two passive measuring wheels, which is the
+rotation centre and the robot's coordinate origin (4.3.4); +x forward, +y left. The
+two driven wheels sit on the same axle as the measuring wheels (a differential drive
+turns about its axle midpoint), a castor carries the rest of the weight.
+
+Ground contact of a driven wheel (per physics step): the force that would make the
+contact point move with the wheel rim this step (the wheel's reflected inertia and
+the chassis' effective mass at that point, both along the rolling direction; the
+lateral force cancels the side slip) is limited to a friction circle mu * N. Past
+it the wheel slides with kinetic friction: a collision or a hard turn makes the
+chassis skid and rotate, never teleport. The motor box pushes the rim; a blocked
+wheel stops because the box's current limit is below the grip.
+"""
+
+from math import cos, hypot, sin
+
+import pymunk
+
+from robocon.field.motor_box import MotorBox
+
+#: All assumed (the thesis gives no masses or dimensions of the chassis); docs/FIELD.md.
+CHASSIS_DEFAULTS = {
+    "mass_kg": 30.0,
+    "length_mm": 600.0,  # footprint (front-back)
+    "width_mm": 600.0,
+    "front_mm": 350.0,  # body outline from the rotation centre forward ...
+    "cg_x_mm": 50.0,  # centre of mass ahead of the axle (castor at the front)
+    "drive_track_mm": 500.0,  # distance between the driven wheels
+    "drive_load_share": 0.7,  # weight on the two driven wheels; the rest on the castor
+    "mu_static": 0.8,  # rubber on the painted board
+    "mu_kinetic": 0.7,
+    "rim_mass_kg": 0.6,  # wheel + rotor reflected to the rim
+    "rolling_resistance": 0.015,  # castor and bearings, fraction of the weight
+    "shape_friction": 0.4,  # body against pillars, fence and robots
+    "shape_elasticity": 0.1,
+}
+
+G = 9810.0  # mm/s^2
+
+
+class DriveWheel:
+    __slots__ = ("offset_y", "box", "v_rim", "slipping")
+
+    def __init__(self, offset_y: float, box: MotorBox):
+        self.offset_y = offset_y
+        self.box = box
+        self.v_rim = 0.0  # mm/s
+        self.slipping = False
+
+
+class Chassis:
+    """Rigid body + two driven wheels. ``apply_wheel_forces(dt)`` once before each space.step."""
+
+    def __init__(self, space: pymunk.Space, params: dict, box_params: dict, dt: float, pose: tuple, name: str = "robot"):
+        p = params
+        self.name = name
+        m = p["mass_kg"]
+        L, W = p["length_mm"], p["width_mm"]
+        front = p["front_mm"]
+        verts = [(front, W / 2), (front - L, W / 2), (front - L, -W / 2), (front, -W / 2)]
+        moment = pymunk.moment_for_poly(m, verts, (-p["cg_x_mm"], 0.0))
+        self.body = pymunk.Body(m, moment)
+        self.body.center_of_gravity = (p["cg_x_mm"], 0.0)
+        x, y, hdg = pose
+        # pymunk rotates about the centre of gravity: set the angle before the position
+        self.body.angle = hdg * 3.141592653589793 / 180.0
+        self.body.position = (x, y)
+        self.shape = pymunk.Poly(self.body, verts)
+        self.shape.friction = p["shape_friction"]
+        self.shape.elasticity = p["shape_elasticity"]
+        space.add(self.body, self.shape)
+        half = p["drive_track_mm"] / 2
+        self.left = DriveWheel(half, MotorBox(box_params, dt))
+        self.right = DriveWheel(-half, MotorBox(box_params, dt))
+        self.wheels = (self.left, self.right)
+        self._m = m
+        self._inv_m = 1.0 / m
+        self._inv_i = 1.0 / moment
+        n_wheel = m * G * p["drive_load_share"] / 2.0  # kg mm/s^2
+        self._f_static = p["mu_static"] * n_wheel
+        self._f_kinetic = p["mu_kinetic"] * n_wheel
+        self._inv_mw = 1.0 / p["rim_mass_kg"]
+        self._roll = p["rolling_resistance"] * m * G
+        self._cg = p["cg_x_mm"]
+
+    def apply_wheel_forces(self, dt: float) -> None:
+        b = self.body
+        a = b.angle
+        ux, uy = cos(a), sin(a)  # forward
+        vx, vy = b.velocity
+        w = b.angular_velocity
+        px, py = b.position
+        cgx, cgy = px + self._cg * ux, py + self._cg * uy
+        inv_m, inv_i, inv_mw = self._inv_m, self._inv_i, self._inv_mw
+        fx_tot = fy_tot = 0.0
+        torque = 0.0
+        for wh in self.wheels:
+            oy = wh.offset_y
+            wx, wy = px - oy * uy, py + oy * ux  # contact point in the world
+            rx, ry = wx - cgx, wy - cgy
+            cvx, cvy = vx - w * ry, vy + w * rx  # contact point velocity
+            v_f = cvx * ux + cvy * uy
+            v_l = -cvx * uy + cvy * ux
+            rxu = rx * uy - ry * ux
+            rxn = rx * ux + ry * uy  # r x n with n = (-uy, ux)
+            m_f = 1.0 / (inv_m + rxu * rxu * inv_i)
+            m_l = 1.0 / (inv_m + rxn * rxn * inv_i)
+            f_motor = wh.box.force(wh.v_rim) * 1000.0  # N -> kg mm/s^2
+            f_f = (wh.v_rim - v_f + f_motor * dt * inv_mw) / (dt * inv_mw + dt / m_f)
+            f_l = -0.5 * v_l * m_l / dt  # two wheels share the lateral constraint
+            mag = hypot(f_f, f_l)
+            if mag > self._f_static:
+                k = self._f_kinetic / mag
+                f_f *= k
+                f_l *= k
+                wh.slipping = True
+            else:
+                wh.slipping = False
+            wh.v_rim += (f_motor - f_f) * dt * inv_mw
+            fx = f_f * ux - f_l * uy
+            fy = f_f * uy + f_l * ux
+            fx_tot += fx
+            fy_tot += fy
+            torque += rx * fy - ry * fx
+        speed = hypot(vx, vy)
+        if speed > 1e-6:
+            # rolling resistance, faded in below 10 mm/s so that it cannot reverse the motion
+            k = self._roll * min(1.0, speed / 10.0) / speed
+            fx_tot -= k * vx
+            fy_tot -= k * vy
+        b.force = (fx_tot, fy_tot)
+        b.torque = torque
+
+    def point_velocity_along_heading(self, ox: float, oy: float) -> float:
+        """Ground speed (mm/s) along the heading of the body point (ox, oy) in body frame."""
+        b = self.body
+        a = b.angle
+        ux, uy = cos(a), sin(a)
+        vx, vy = b.velocity
+        w = b.angular_velocity
+        # pymunk's body velocity is that of the centre of gravity
+        ox -= self._cg
+        rx, ry = ox * ux - oy * uy, ox * uy + oy * ux
+        return (vx - w * ry) * ux + (vy + w * rx) * uy

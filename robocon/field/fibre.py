@@ -1,0 +1,118 @@
+"""Three Autonics BF4R fibre sensors under the chassis (thesis 4.3.5).
+
+They sit at the corners of an equilateral triangle of side 50 mm: sensor 1 towards
+the front, 2 towards the left wheel, 3 towards the right wheel. We put the
+triangle's centroid on the rotation centre (assumed: the thesis' single sensor of
+4.3.4 sat there too), so in body frame (x forward, y left):
+  s1 = (L/sqrt(3), 0), s2 = (-L/(2 sqrt(3)), +L/2), s3 = (-L/(2 sqrt(3)), -L/2).
+
+Each sensor sees a light spot of diameter ``spot_mm`` and switches at the white
+fraction ``threshold`` of the spot (the BF4R's auto-sensitivity), so it reads 1
+while its centre is within w/2 + spot*(0.5 - threshold) of a line's centre line.
+Output changes come at the interpolated time the spot crosses that boundary, plus
+the amplifier's response time (< 0.5 ms). Optional false triggers are short
+spurious pulses at a Poisson rate.
+"""
+
+from math import cos, sin, sqrt
+
+from robocon.field.rng import UniformBlock, component_rng
+
+FIBRE_DEFAULTS = {
+    "side_mm": 50.0,  # 4.3.5
+    "centroid_mm": [0.0, 0.0],  # triangle centroid in body frame: assumed on the rotation centre
+    "spot_mm": 8.0,  # light spot diameter at the floor, assumed
+    "threshold": 0.5,  # white fraction of the spot that switches the output
+    "response_ns": 300_000,  # BF4R response < 0.5 ms (4.3.5); 0.3 ms assumed
+    "false_rate_hz": 0.0,  # spurious pulses per second per sensor (off by default)
+    "false_pulse_ns": 200_000,
+}
+
+
+def triangle_positions(side: float, centroid: tuple[float, float]) -> list[tuple[float, float]]:
+    cx, cy = centroid
+    r = side / sqrt(3.0)
+    return [(cx + r, cy), (cx - r / 2, cy + side / 2), (cx - r / 2, cy - side / 2)]
+
+
+class LineSet:
+    """Distance to the nearest white line of the field along x and y."""
+
+    __slots__ = ("xs0", "xs1", "nx", "ys0", "ys1", "ny", "sp", "x_min", "x_max", "y_min", "y_max")
+
+    def __init__(self, field):
+        self.sp = field.line_spacing
+        self.xs0, self.nx = field.x_lines[0], len(field.x_lines)
+        self.ys0, self.ny = field.y_lines[0], len(field.y_lines)
+        self.x_min, self.x_max, self.y_min, self.y_max = field.x_min, field.x_max, field.y_min, field.y_max
+
+    def distance(self, x: float, y: float) -> float:
+        """Distance from (x, y) to the centre line of the nearest white line."""
+        sp = self.sp
+        k = round((x - self.xs0) / sp)
+        k = 0 if k < 0 else self.nx - 1 if k >= self.nx else k
+        dx = abs(x - (self.xs0 + k * sp))
+        k = round((y - self.ys0) / sp)
+        k = 0 if k < 0 else self.ny - 1 if k >= self.ny else k
+        dy = abs(y - (self.ys0 + k * sp))
+        return dx if dx < dy else dy
+
+
+class FibreTriangle:
+    """Emits ('main', 'fibre', (s1, s2, s3)) on every output change."""
+
+    __slots__ = ("pos", "lines", "half", "levels", "_g", "_resp", "_false_p", "_false_len", "_u", "_false_end")
+
+    def __init__(self, params: dict, field, seed: int, dt_ns: int):
+        p = params
+        self.pos = triangle_positions(p["side_mm"], tuple(p["centroid_mm"]))
+        self.lines = LineSet(field)
+        self.half = field.line_width / 2 + p["spot_mm"] * (0.5 - p["threshold"])
+        self.levels = [0, 0, 0]
+        self._g = None  # margins at the previous step (>0 = on a line)
+        self._resp = p["response_ns"]
+        self._false_p = p["false_rate_hz"] * dt_ns * 1e-9
+        self._false_len = p["false_pulse_ns"]
+        self._u = UniformBlock(component_rng(seed, "fibre"))
+        self._false_end = [None, None, None]
+
+    def margins(self, x: float, y: float, a: float) -> list[float]:
+        c, s = cos(a), sin(a)
+        d = self.lines.distance
+        h = self.half
+        return [h - d(x + ox * c - oy * s, y + ox * s + oy * c) for ox, oy in self.pos]
+
+    def step(self, t0: int, t1: int, x: float, y: float, a: float, out: list) -> None:
+        """Physics moved from t0 to t1 (pose now x, y, a); append change events to ``out``."""
+        g1 = self.margins(x, y, a)
+        g0 = self._g
+        self._g = g1
+        if g0 is None:
+            self.levels = [1 if g > 0 else 0 for g in g1]
+            return
+        changes = None
+        for i in range(3):
+            on = 1 if g1[i] > 0 else 0
+            if on != (1 if g0[i] > 0 else 0):
+                frac = g0[i] / (g0[i] - g1[i])
+                t = t0 + int(frac * (t1 - t0)) + self._resp
+                if changes is None:
+                    changes = []
+                changes.append((t, i, on))
+        if self._false_p > 0.0:
+            for i in range(3):
+                end = self._false_end[i]
+                if end is not None and end <= t1:
+                    self._false_end[i] = None
+                    changes = (changes or []) + [(end, i, 1 if g1[i] > 0 else 0)]
+                elif end is None and self._u.next() < self._false_p:
+                    t = t0 + int(self._u.next() * (t1 - t0))
+                    self._false_end[i] = t + self._false_len
+                    changes = (changes or []) + [(t, i, 0 if g1[i] > 0 else 1)]
+        if changes is not None:
+            changes.sort()
+            lv = self.levels
+            for t, i, on in changes:
+                if lv[i] != on:
+                    lv[i] = on
+                    out.append((t, "main", "fibre", (lv[0], lv[1], lv[2])))

@@ -1,0 +1,80 @@
+"""FIZOPTIKA 941-3AM fibre-optic rate gyro and the op-amp level shifter (thesis 3.5.3, 2.3.2).
+
+Chain, one sample a physics step:
+  true yaw rate (deg/s) + bias(t) + white noise
+  -> 0..500 Hz bandwidth (first-order low-pass at 500 Hz)
+  -> +/-600 deg/s range (saturation)
+  -> scale factor 3.6 mV/(deg/s), output within +/-5 V
+  -> op-amp add/subtract stage: V_adc = 2.5 V + 0.5 * V_gyro (maps +/-5 V onto 0..5 V,
+     so 0 deg/s reads 2.5 V at the ADS1255), clipped to the 0..5 V input.
+
+The thesis gives both "3.6 mV/(deg/s)" and "600 deg/s gives 1.8 V"; 3.6 * 600 =
+2.16 V. We take 3.6 mV/(deg/s): it is the part's stated scale factor and 2.16 V
+is inside the stated +/-5 V output (docs/FIELD.md "Gyro").
+
+Bias: a constant part drawn once (|b0| ~ 0.001 deg/s: 0.18 deg in 3 minutes) and a
+slow random walk whose 3-minute spread is the thesis' 0.001 deg/s "bias variation".
+"""
+
+from math import exp, pi, sqrt
+
+from robocon.field.rng import NormalBlock, component_rng
+
+GYRO_DEFAULTS = {
+    "scale_v_per_dps": 0.0036,  # 3.6 mV/(deg/s), thesis 2.3.2 (choice above)
+    "range_dps": 600.0,  # +/-600 deg/s, thesis 2.3.2
+    "bandwidth_hz": 500.0,  # 0-500 Hz, thesis 2.3.2
+    "bias_dps": 0.001,  # 0.18 deg / 180 s, thesis 2.3.2 (sigma of the constant bias)
+    "bias_walk_dps": 0.001,  # bias variation over 3 minutes, thesis 2.3.2
+    "arw_dps_per_rt_s": 0.005,  # white rate noise density: assumed (0.07 deg in 3 min)
+    "shift_offset_v": 2.5,  # op-amp stage: 0 deg/s at mid-scale of the 0..5 V input
+    "shift_gain": 0.5,  # +/-5 V -> 0..5 V
+    "adc_noise_v": 20e-6,  # op-amp + wiring noise at the ADC input, assumed
+    "vref_v": 5.0,  # ADS1255 single-ended full scale used by the gyro board
+}
+
+
+def volts_to_ads1255_code(volts: float, vref: float = 5.0) -> int:
+    """24-bit code of the single-ended input: (V - 0) / Vref * 0x7FFFFF, clipped."""
+    c = round(volts / vref * 0x7FFFFF)
+    return 0 if c < 0 else 0x7FFFFF if c > 0x7FFFFF else c
+
+
+class Gyro941:
+    __slots__ = ("_scale", "_range", "_a", "_y", "_bias", "_walk", "_noise", "_adc_noise", "_off", "_gain", "_n", "_n2")
+
+    def __init__(self, params: dict, dt: float, seed: int, name: str = "gyro"):
+        p = params
+        rng = component_rng(seed, name)
+        self._scale = p["scale_v_per_dps"]
+        self._range = p["range_dps"]
+        self._a = 1.0 - exp(-2.0 * pi * p["bandwidth_hz"] * dt)
+        self._y = 0.0
+        self._bias = float(rng.normal(0.0, p["bias_dps"]))
+        # random walk step so that the spread after 180 s is bias_walk_dps
+        self._walk = p["bias_walk_dps"] * sqrt(dt / 180.0)
+        self._noise = p["arw_dps_per_rt_s"] / sqrt(dt)
+        self._adc_noise = p["adc_noise_v"]
+        self._off = p["shift_offset_v"]
+        self._gain = p["shift_gain"]
+        self._n = NormalBlock(rng)
+        self._n2 = NormalBlock(component_rng(seed, name + ".adc"))
+
+    @property
+    def bias_dps(self) -> float:
+        return self._bias
+
+    def sample(self, rate_dps: float) -> float:
+        """Advance one step with the true yaw rate; return volts at the ADS1255 input."""
+        n = self._n.next
+        self._bias += self._walk * n()
+        r = rate_dps + self._bias + self._noise * n()
+        self._y += self._a * (r - self._y)
+        y = self._y
+        lim = self._range
+        if y > lim:
+            y = lim
+        elif y < -lim:
+            y = -lim
+        v = self._off + self._gain * self._scale * y + self._adc_noise * self._n2.next()
+        return 0.0 if v < 0.0 else 5.0 if v > 5.0 else v

@@ -1,0 +1,184 @@
+"""The physical world the firmware lives in: field, chassis, motor boxes, sensors.
+
+The firmware sees it only through sensor samples (``take_samples``) and actuator
+commands (``set_motor_command`` / ``set_motor_duty``). Physics runs at a fixed
+step (``physics_dt_ns``, 1 ms) whatever the caller's step_to granularity; a call
+that ends between two steps leaves the remainder for the next call.
+
+Coordinates: field frame of field.toml (mm), heading in degrees from +x, CCW
+positive; a robot's pose is that of its rotation centre (measuring-wheel midpoint,
+thesis 4.3.4).
+
+Samples, ``(t_ns, board, port, values)``, in time order:
+  (t, "gyro", "gyro_ain", (volts,))                   every physics step
+  (t, "nav", "encoders", (dl, dir_l, dr, dir_r))      every physics step
+  (t, "main", "fibre", (s1, s2, s3))                  on a change of any output
+Motor set-points: ``set_motor_command`` takes a wheel rim speed in mm/s (the
+box's speed loop), ``set_motor_duty`` a PWM duty -1..1 (thesis 5.3); either takes
+effect at the first physics step starting at or after ``t_ns`` - dt/2.
+"""
+
+from math import atan2, cos, degrees, pi, sin
+
+import pymunk
+
+from robocon.field.chassis import Chassis
+from robocon.field.config import WORLD_DEFAULTS, merge
+from robocon.field.encoders import MeasuringWheel
+from robocon.field.fibre import FibreTriangle
+from robocon.field.gyro import Gyro941
+from robocon.field.layout import load_field
+from robocon.field.statics import add_static_geometry
+
+SIDES = ("left", "right")
+
+
+def _wrap_deg(a_rad: float) -> float:
+    d = degrees(atan2(sin(a_rad), cos(a_rad)))
+    return 180.0 if d == -180.0 else d
+
+
+class World:
+    def __init__(self, config: dict | None = None, seed: int = 0):
+        cfg = merge(WORLD_DEFAULTS, config)
+        self.config = cfg
+        self.seed = seed
+        self.field = load_field(cfg["field"])
+        self.dt_ns = int(cfg["physics_dt_ns"])
+        if not 0 < self.dt_ns <= 1_000_000:
+            raise ValueError("physics_dt_ns must be in (0, 1 ms]")
+        self.dt = self.dt_ns * 1e-9
+        self.time_ns = 0
+        self._t_phys = 0
+        self.space = pymunk.Space()
+        self.space.gravity = (0.0, 0.0)
+        self.space.iterations = 10
+        add_static_geometry(self.space, self.field)
+        start = cfg["start"] if cfg["start"] is not None else self.field.robots["robot"]
+        self.robot = Chassis(self.space, cfg["chassis"], cfg["motor_box"], self.dt, tuple(start), "robot")
+        enc = cfg["encoders"]
+        half = (enc["track_mm"] + enc["track_error_mm"]) / 2.0
+        self._mw_geom = []  # (offset_y, cos toe, sin toe) per measuring wheel, left then right
+        for i, oy in enumerate((half, -half)):
+            toe = enc["misalign_deg"][i] * pi / 180.0
+            self._mw_geom.append((oy, cos(toe), sin(toe)))
+        self.measuring_wheels = [MeasuringWheel(enc, i, seed, f"encoder.{s}") for i, s in enumerate(SIDES)]
+        self.travel_mm = [0.0, 0.0]  # true rolled distance of each measuring wheel (signed)
+        self.gyro = Gyro941(cfg["gyro"], self.dt, seed)
+        self.fibre = FibreTriangle(cfg["fibre"], self.field, seed, self.dt_ns)
+        b = self.robot.body
+        self.fibre.step(0, 0, b.position.x, b.position.y, b.angle, [])
+        self._pending_cmd: list[tuple[int, int, str, float]] = []  # (t, seq, side/mode, value)
+        self._seq = 0
+        self._samples: list = []
+        self._fibre_hold: list = []
+        self.others = None
+        self._pre_step = []  # callables(t0_ns, dt) run before each physics step (other robots)
+        self._post_init(cfg)
+
+    def _post_init(self, cfg: dict) -> None:
+        from robocon.field.others import add_other_robots
+
+        self.others = add_other_robots(self, cfg["others"])
+
+    # -- commands ---------------------------------------------------------------
+    def _command(self, side: str, t_ns: int, mode: str, value: float) -> None:
+        if side not in SIDES:
+            raise ValueError(f"side must be 'left' or 'right', got {side!r}")
+        if t_ns < self.time_ns:
+            raise ValueError(f"command at {t_ns} ns is before the world time {self.time_ns} ns")
+        self._seq += 1
+        self._pending_cmd.append((t_ns, self._seq, side, mode, float(value)))
+        self._pending_cmd.sort()
+
+    def set_motor_command(self, side: str, t_ns: int, value: float) -> None:
+        """Speed set-point of one motor box: wheel rim speed in mm/s, from t_ns on."""
+        self._command(side, t_ns, "speed", value)
+
+    def set_motor_duty(self, side: str, t_ns: int, duty: float) -> None:
+        """PWM duty (-1..1) of one motor box, from t_ns on (thesis 5.3)."""
+        self._command(side, t_ns, "duty", duty)
+
+    # -- stepping ---------------------------------------------------------------
+    def step_to(self, t_ns: int) -> None:
+        if t_ns < self.time_ns:
+            raise ValueError(f"step_to({t_ns}) is before the world time {self.time_ns}")
+        dt_ns = self.dt_ns
+        while self._t_phys + dt_ns <= t_ns:
+            self._step()
+        self.time_ns = t_ns
+        hold = self._fibre_hold
+        if hold and hold[0][0] <= t_ns:
+            self._release_fibre(t_ns)
+
+    def _release_fibre(self, t: int) -> None:
+        hold = self._fibre_hold
+        n = 0
+        while n < len(hold) and hold[n][0] <= t:
+            n += 1
+        self._samples.extend(hold[:n])
+        del hold[:n]
+
+    def _step(self) -> None:
+        t0 = self._t_phys
+        dt_ns = self.dt_ns
+        t1 = t0 + dt_ns
+        dt = self.dt
+        robot = self.robot
+        pend = self._pending_cmd
+        if pend:
+            lim = t0 + dt_ns // 2
+            while pend and pend[0][0] <= lim:
+                _, _, side, mode, value = pend.pop(0)
+                box = (robot.left if side == "left" else robot.right).box
+                if mode == "speed":
+                    box.command_speed(value)
+                else:
+                    box.command_duty(value)
+        robot.apply_wheel_forces(dt)
+        for fn in self._pre_step:
+            fn(t0, dt)
+        self.space.step(dt)
+        self._t_phys = t1
+        b = robot.body
+        a = b.angle
+        px, py = b.position
+        # measuring wheels: ground velocity of each wheel point along its rolling direction
+        c, s = cos(a), sin(a)
+        vx, vy = b.velocity  # of the centre of gravity
+        w = b.angular_velocity
+        cg = robot._cg
+        counts = []
+        for i, (oy, tc, ts) in enumerate(self._mw_geom):
+            # body-frame velocity of the point (0, oy): v_cg + w x (p - cg)
+            bvx = vx * c + vy * s - w * oy
+            bvy = -vx * s + vy * c + w * (-cg)
+            dist = (bvx * tc + bvy * ts) * dt
+            self.travel_mm[i] += dist
+            counts.append(self.measuring_wheels[i].advance(dist, dt))
+        hold = self._fibre_hold
+        self.fibre.step(t0, t1, px, py, a, hold)
+        out = self._samples
+        if hold and hold[0][0] <= t1:
+            hold.sort()
+            self._release_fibre(t1)
+        out.append((t1, "gyro", "gyro_ain", (self.gyro.sample(degrees(w)),)))
+        (dl, sl), (dr, sr) = counts
+        out.append((t1, "nav", "encoders", (dl, sl, dr, sr)))
+
+    # -- observation ------------------------------------------------------------
+    def take_samples(self) -> list:
+        out = self._samples
+        self._samples = []
+        return out
+
+    def true_pose(self) -> tuple[float, float, float]:
+        b = self.robot.body
+        return (b.position.x, b.position.y, _wrap_deg(b.angle))
+
+    def poses(self) -> dict:
+        d = {"robot": self.true_pose()}
+        for name, o in (self.others or {}).items():
+            b = o.body
+            d[name] = (b.position.x, b.position.y, _wrap_deg(b.angle))
+        return d
