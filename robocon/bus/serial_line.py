@@ -43,6 +43,15 @@ def frame_time_ns(baud: int, lcr: int) -> int:
     return round(frame_length(lcr) * S / baud)
 
 
+def stop_sample_ns(baud: int, lcr: int) -> float:
+    """From the start bit's falling edge to the middle of the (first) stop bit.
+
+    That is when a 16C550 (or the AVR USART) samples the stop bit and moves the
+    character into its receive buffer; ``decode_levels`` samples there too.
+    """
+    return (frame_length(lcr) - stop_bits(lcr) + 0.5) * S / baud
+
+
 def _parity_bit(value: int, lcr: int) -> int:
     ones = bin(value).count("1")
     select = (lcr >> 4) & 0x03
