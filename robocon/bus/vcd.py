@@ -1,0 +1,211 @@
+"""Export a capture as signal-level waveforms (VCD) that sigrok and PulseView decode.
+
+Every line is a 1-bit wire at the top level with a flat unique name (sigrok's
+VCD reader ignores scopes and stops at the first multi-bit value):
+
+    <link>_<node>_tx     UART / RS-485 transmit line of a node (idle 1)
+    <link>_<node>_de     RS-485 driver enable of a node (idle 0), from WIRE "de"
+    <link>_sck/_mosi/_miso   SPI clock (idle at CPOL) and data (idle 0)
+    <link>_ssel_<slave>  SPI slave select (idle 1), from WIRE "ssel_<slave>";
+                         synthesised low around each frame if the capture has
+                         SPI frames on the link but no select edges
+    <link>, <link>_<line>    a plain wire
+
+Characters are expanded with serial_line.frame_bits at their record's baud
+from the record's time; SPI frames are clocked at the link's ``hz`` from the
+wiring in the header, bits MSB first placed per CPOL/CPHA. Configuration and
+slave-load records are not line activity and are skipped.
+
+VCD time = capture time + LEAD_NS, so that no frame starts at time 0 (sigrok
+drops one that does); the timescale is 10 ns, from which sigrok derives a
+100 MHz sample rate - fine enough for SPI at 5.5296 MHz (9 samples a half
+period). The export streams: two passes over the capture (the first finds the
+signals, which VCD must declare up front) and a small heap that merges the
+edges of records whose bits overlap the next record's start.
+"""
+
+import re
+from heapq import heappop, heappush
+
+from vcd import VCDWriter
+
+from robocon.bus.capture import CaptureReader
+from robocon.bus.records import CFG, LOAD, RS485, SPI, UART, WIRE
+from robocon.bus.serial_line import frame_bits
+from robocon.units import MS, S, US
+
+TIMESCALE_NS = 10
+#: Idle time before the capture's time 0.
+LEAD_NS = 1 * MS
+#: Idle time after the last edge.
+TAIL_NS = 100 * US
+#: SSP clock of the nav bus (DESIGN.md wiring) when the header's wiring gives none.
+DEFAULT_SPI_HZ = 5_529_600
+SCOPE = "robocon"
+
+_NOT_LINE = CFG | LOAD
+
+
+def _flat(name: str) -> str:
+    return re.sub(r"[^A-Za-z0-9_]", "_", name)
+
+
+def spi_clocks(header: dict) -> dict[str, float]:
+    """SPI clock per link name from the header's wiring ``links`` entries."""
+    wiring = header.get("wiring") or {}
+    links = wiring.get("links", []) if isinstance(wiring, dict) else []
+    return {entry["name"]: entry["hz"] for entry in links if isinstance(entry, dict) and "name" in entry and "hz" in entry}
+
+
+class _Signals:
+    """Pass one: which 1-bit lines the capture needs, with their idle levels."""
+
+    def __init__(self):
+        self.idle: dict[str, int] = {}  # insertion order = declaration order
+        self.spi_links_with_ssel: set[str] = set()
+
+    def add(self, name: str, level: int) -> str:
+        name = _flat(name)
+        self.idle.setdefault(name, level)
+        return name
+
+    def scan(self, rec) -> None:
+        t, kind, link, src, flags, p = rec
+        if flags & _NOT_LINE:
+            return
+        if kind == UART or kind == RS485:
+            self.add(f"{link}_{src}_tx", 1)
+            if kind == RS485:
+                self.add(f"{link}_{src}_de", 0)
+        elif kind == SPI:
+            self.add(f"{link}_sck", (p[4] >> 1) & 1)
+            self.add(f"{link}_mosi", 0)
+            self.add(f"{link}_miso", 0)
+            self.add(f"{link}_ssel_{p[2]}", 1)
+        elif kind == WIRE:
+            level, line = p
+            if line == "de":
+                self.add(f"{link}_{src}_de", 0)
+            elif line.startswith("ssel_"):
+                self.add(f"{link}_{line}", 1)
+                self.spi_links_with_ssel.add(link)
+            else:
+                # a wire record is a level change, so the line was at the other level before
+                self.add(f"{link}_{line}" if line else link, 1 - (level & 1))
+
+
+def export_vcd(capture_path, out_path) -> dict[str, int]:
+    """Write the VCD; returns the exported signals and their idle levels."""
+    header = CaptureReader(capture_path).header
+    signals = _Signals()
+    for rec in CaptureReader(capture_path):
+        signals.scan(rec)
+    clocks = spi_clocks(header)
+    with open(out_path, "w", encoding="ascii") as f:
+        comment = (
+            f"robocon capture export: VCD time = capture time + {LEAD_NS} ns; "
+            f"seed {header.get('seed')}"
+        )
+        writer = VCDWriter(f, timescale=f"{TIMESCALE_NS} ns", date="", comment=comment, check_values=False)
+        variables = {}
+        level = {}
+        for name, idle in signals.idle.items():
+            variables[name] = writer.register_var(SCOPE, name, "wire", size=1, init=idle)
+            level[name] = idle
+        _Edges(writer, variables, level, clocks, signals.spi_links_with_ssel).run(CaptureReader(capture_path))
+    return dict(signals.idle)
+
+
+class _Edges:
+    """Pass two: records to time-ordered edges, merged through a small heap."""
+
+    def __init__(self, writer, variables, level, clocks, links_with_ssel):
+        self.writer = writer
+        self.variables = variables
+        self.level = level
+        self.clocks = clocks
+        self.links_with_ssel = links_with_ssel
+        self.heap: list[tuple[int, int, str, int]] = []
+        self.seq = 0
+        self.last_tick = 0
+        # synthesised SSEL: per link, (tick, signal) of the rise still to come
+        self.pending_rise: dict[str, tuple[int, str]] = {}
+
+    def push(self, t_ns: float, name: str, value: int) -> None:
+        self.seq += 1
+        heappush(self.heap, (round(t_ns / TIMESCALE_NS), self.seq, name, value))
+
+    def emit_before(self, tick: int) -> None:
+        heap = self.heap
+        level = self.level
+        while heap and heap[0][0] < tick:
+            t, _, name, value = heappop(heap)
+            if level[name] != value:
+                level[name] = value
+                self.writer.change(self.variables[name], t, value)
+                self.last_tick = t
+
+    def run(self, records) -> None:
+        for rec in records:
+            t, kind, link, src, flags, p = rec
+            if flags & _NOT_LINE or kind > WIRE:
+                continue
+            t0 = t + LEAD_NS
+            tick = round(t0 / TIMESCALE_NS)
+            keep_selected = None
+            if kind == SPI and link not in self.links_with_ssel:
+                ssel = _flat(f"{link}_ssel_{p[2]}")
+                pending = self.pending_rise.get(link)
+                if pending is not None and pending[1] == ssel and pending[0] >= tick:
+                    keep_selected = self.pending_rise.pop(link)  # back to back: stays low
+            for key, (rise, name) in list(self.pending_rise.items()):
+                if rise < tick or kind == SPI and key == link:
+                    self.seq += 1
+                    heappush(self.heap, (rise, self.seq, name, 1))
+                    del self.pending_rise[key]
+            self.emit_before(tick)
+            if kind == UART or kind == RS485:
+                self.character(t0, _flat(f"{link}_{src}_tx"), *p)
+            elif kind == SPI:
+                self.frame(t0, link, p, keep_selected)
+            else:
+                level, line = p
+                if line == "de":
+                    name = f"{link}_{src}_de"
+                else:
+                    name = f"{link}_{line}" if line else link
+                self.push(t0, _flat(name), level & 1)
+        for rise, name in self.pending_rise.values():
+            self.seq += 1
+            heappush(self.heap, (rise, self.seq, name, 1))
+        self.emit_before(1 << 62)
+        self.writer.close(self.last_tick + TAIL_NS // TIMESCALE_NS)
+
+    def character(self, t0: int, tx: str, value: int, baud: int, lcr: int) -> None:
+        bit = S / baud
+        for i, b in enumerate(frame_bits(value, lcr)):
+            self.push(t0 + i * bit, tx, b)
+
+    def frame(self, t0: int, link: str, p: tuple, keep_selected) -> None:
+        mosi, miso, slave, bits, mode = p
+        half = S / (2 * self.clocks.get(link, DEFAULT_SPI_HZ))
+        cpol = (mode >> 1) & 1
+        cpha = mode & 1
+        sck, mo, mi = _flat(f"{link}_sck"), _flat(f"{link}_mosi"), _flat(f"{link}_miso")
+        if link not in self.links_with_ssel:
+            ssel = _flat(f"{link}_ssel_{slave}")
+            if keep_selected is None:
+                self.push(t0, ssel, 0)
+            self.pending_rise[link] = (round((t0 + (2 * bits + 1) * half) / TIMESCALE_NS), ssel)
+        self.push(t0, sck, cpol)
+        for i in range(bits):
+            shift = bits - 1 - i  # MSB first
+            lead = t0 + (2 * i + 1) * half
+            trail = lead + half
+            # CPHA 0: data valid before the leading (sampling) edge, changes on the trailing;
+            # CPHA 1: data changes on the leading edge, sampled on the trailing.
+            data_at = lead - half if cpha == 0 else lead
+            self.push(data_at, mo, (mosi >> shift) & 1)
+            self.push(data_at, mi, (miso >> shift) & 1)
+            self.push(lead, sck, 1 - cpol)
+            self.push(trail, sck, cpol)
