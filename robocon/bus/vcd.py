@@ -200,11 +200,14 @@ class _Edges:
         self.push(t0, sck, cpol)
         for i in range(bits):
             shift = bits - 1 - i  # MSB first
-            lead = t0 + (2 * i + 1) * half
+            # The edges sit half a half-period inside the frame's time, so that a
+            # select that the firmware moves at the frame's nominal start or end
+            # (the same virtual time) never coincides with a sampling edge.
+            lead = t0 + (2 * i + 0.5) * half
             trail = lead + half
             # CPHA 0: data valid before the leading (sampling) edge, changes on the trailing;
             # CPHA 1: data changes on the leading edge, sampled on the trailing.
-            data_at = lead - half if cpha == 0 else lead
+            data_at = max(t0, lead - half) if cpha == 0 else lead
             self.push(data_at, mo, (mosi >> shift) & 1)
             self.push(data_at, mi, (miso >> shift) & 1)
             self.push(lead, sck, 1 - cpol)
