@@ -1,0 +1,145 @@
+"""Top-down pictures of the field, all drawn from the one Field.
+
+``render_top_down(field, px_per_mm)`` is the floor texture (floor, zones, lines,
+obstacle footprints) shared by the drawing, the video and the camera model.
+``draw_field`` adds the planning grid, the numbered places, block markers and
+coordinates; ``draw_trajectories`` draws paths (lists of (x, y) mm) on top.
+Image rows go down as y goes down: the rival half (y > 0) is at the top.
+"""
+
+from pathlib import Path
+
+import cv2
+import numpy as np
+
+from robocon.field.grid import build_grid
+from robocon.field.layout import load_field
+
+BLOCK_BGR = {"yellow": (0, 220, 255), "white": (250, 250, 250)}
+PATH_COLOURS = [(0, 0, 255), (255, 128, 0), (0, 200, 0), (200, 0, 200), (0, 200, 200), (128, 128, 255), (255, 255, 0)]
+
+
+class Canvas:
+    """Mapping from field mm to image pixels (with a margin for labels)."""
+
+    def __init__(self, field, px_per_mm: float, margin_px: int = 0):
+        self.f = field
+        self.s = px_per_mm
+        self.m = margin_px
+        self.w = int(round((field.x_max - field.x_min) * px_per_mm)) + 2 * margin_px
+        self.h = int(round((field.y_max - field.y_min) * px_per_mm)) + 2 * margin_px
+
+    def px(self, x: float, y: float) -> tuple[int, int]:
+        return (int(round((x - self.f.x_min) * self.s)) + self.m, int(round((self.f.y_max - y) * self.s)) + self.m)
+
+    def pts(self, xy) -> np.ndarray:
+        a = np.asarray(xy, dtype=np.float64).reshape(-1, 2)
+        u = (a[:, 0] - self.f.x_min) * self.s + self.m
+        v = (self.f.y_max - a[:, 1]) * self.s + self.m
+        return np.stack([u, v], axis=1).round().astype(np.int32)
+
+
+def render_top_down(field, px_per_mm: float, margin_px: int = 0, background=(30, 30, 30)) -> tuple[np.ndarray, Canvas]:
+    cv = Canvas(field, px_per_mm, margin_px)
+    img = np.empty((cv.h, cv.w, 3), np.uint8)
+    img[:] = background
+    cv2.rectangle(img, cv.px(field.x_min, field.y_max), cv.px(field.x_max, field.y_min), field.floor_colour, -1)
+    for z in field.zones:
+        if z.kind != "passage":
+            x0, y0, x1, y1 = z.rect
+            cv2.rectangle(img, cv.px(x0, y1), cv.px(x1, y0), z.colour, -1)
+    hw = field.line_width / 2
+    for x in field.x_lines:
+        cv2.rectangle(img, cv.px(x - hw, field.y_max), cv.px(x + hw, field.y_min), field.line_colour, -1)
+    for y in field.y_lines:
+        cv2.rectangle(img, cv.px(field.x_min, y + hw), cv.px(field.x_max, y - hw), field.line_colour, -1)
+    for o in field.obstacles:
+        if o.shape == "circle":
+            cv2.circle(img, cv.px(*o.center), max(1, int(round(o.radius * px_per_mm))), o.colour, -1, cv2.LINE_AA)
+        else:
+            x0, y0, x1, y1 = o.bounds()
+            cv2.rectangle(img, cv.px(x0, y1), cv.px(x1, y0), o.colour, -1)
+    t = max(1, int(round(field.fence_thickness * px_per_mm)))
+    cv2.rectangle(img, cv.px(field.x_min, field.y_max), cv.px(field.x_max, field.y_min), field.fence_colour, t)
+    return img, cv
+
+
+def _base(field, px_per_mm: float):
+    img, cv = render_top_down(field, px_per_mm, margin_px=60, background=(255, 255, 255))
+    g = build_grid(field)
+    c = field.cell
+    overlay = img.copy()
+    for iy in range(1, field.cells_y + 1):
+        for ix in range(1, field.cells_x + 1):
+            if g[iy - 1 + field.border, ix - 1 + field.border]:
+                x0, y0 = field.x_min + (ix - 1) * c, field.y_min + (iy - 1) * c
+                cv2.rectangle(overlay, cv.px(x0, y0 + c), cv.px(x0 + c, y0), (0, 0, 90), -1)
+    cv2.addWeighted(overlay, 0.45, img, 0.55, 0, img)
+    for i in range(field.cells_x + 1):
+        x = field.x_min + i * c
+        cv2.line(img, cv.px(x, field.y_min), cv.px(x, field.y_max), (90, 90, 90), 1)
+    for j in range(field.cells_y + 1):
+        y = field.y_min + j * c
+        cv2.line(img, cv.px(field.x_min, y), cv.px(field.x_max, y), (90, 90, 90), 1)
+    for p in field.places:
+        x0, y0, x1, y1 = p.rect
+        cv2.rectangle(img, cv.px(x0, y1), cv.px(x1, y0), (0, 140, 255), 2)
+        u, v = cv.px((x0 + x1) / 2, (y0 + y1) / 2)
+        cv2.putText(img, str(p.number), (u - 8, v + 8), cv2.FONT_HERSHEY_SIMPLEX, 0.8, (0, 100, 255), 2, cv2.LINE_AA)
+    for b in field.blocks:
+        half = b.size / 2
+        cx, cy = b.center
+        cv2.rectangle(img, cv.px(cx - half, cy + half), cv.px(cx + half, cy - half), BLOCK_BGR[b.colour], -1)
+        cv2.rectangle(img, cv.px(cx - half, cy + half), cv.px(cx + half, cy - half), (0, 0, 0), 1)
+        cv2.putText(img, str(b.points), cv.px(cx + half + 20, cy - half), cv2.FONT_HERSHEY_SIMPLEX, 0.4, (0, 0, 0), 1, cv2.LINE_AA)
+    for z in field.zones:
+        x0, y0, x1, y1 = z.rect
+        cv2.putText(img, z.name, cv.px(x0 + 40, (y0 + y1) / 2), cv2.FONT_HERSHEY_SIMPLEX, 0.3, (255, 255, 255), 1, cv2.LINE_AA)
+    for name, (x, y) in field.reference_points.items():
+        cv2.drawMarker(img, cv.px(x, y), (255, 0, 255), cv2.MARKER_CROSS, 14, 2)
+        cv2.putText(img, name, cv.px(x + 60, y - 60), cv2.FONT_HERSHEY_SIMPLEX, 0.35, (255, 0, 255), 1, cv2.LINE_AA)
+    for x in range(int(field.x_min), int(field.x_max) + 1, 1000):
+        u, v = cv.px(x, field.y_min)
+        cv2.putText(img, str(x), (u - 15, v + 30), cv2.FONT_HERSHEY_SIMPLEX, 0.4, (0, 0, 0), 1, cv2.LINE_AA)
+    for y in range(-4000, int(field.y_max) + 1, 1000):
+        u, v = cv.px(field.x_min, y)
+        cv2.putText(img, str(y), (2, v + 4), cv2.FONT_HERSHEY_SIMPLEX, 0.4, (0, 0, 0), 1, cv2.LINE_AA)
+    cv2.putText(img, "rival half (y > 0)", (cv.m, 20), cv2.FONT_HERSHEY_SIMPLEX, 0.5, (0, 0, 200), 1, cv2.LINE_AA)
+    cv2.putText(img, "own half (y < 0)    x ->", (cv.m, cv.h - 10), cv2.FONT_HERSHEY_SIMPLEX, 0.5, (200, 0, 0), 1, cv2.LINE_AA)
+    return img, cv
+
+
+def draw_field(path_png, field=None, px_per_mm: float = 0.1) -> np.ndarray:
+    """Write the annotated top-down field (grid, zones, numbered places, coordinates)."""
+    field = field if field is not None else load_field()
+    img, _ = _base(field, px_per_mm)
+    cv2.imwrite(str(Path(path_png)), img)
+    return img
+
+
+def draw_trajectories(path_png, paths: dict, field=None, px_per_mm: float = 0.1, colours: dict | None = None) -> np.ndarray:
+    """Draw ``paths`` (name -> list of (x, y) mm) on the field and write the PNG.
+
+    A name ending in "(est)" or "_est" is drawn dashed: by convention the
+    estimated path of a robot whose true path has the same stem.
+    """
+    field = field if field is not None else load_field()
+    img, cv = _base(field, px_per_mm)
+    colours = colours or {}
+    legend_y = 40
+    for i, (name, pts) in enumerate(paths.items()):
+        col = tuple(colours.get(name, PATH_COLOURS[i % len(PATH_COLOURS)]))
+        pts = [p[:2] for p in pts]
+        if len(pts) >= 2:
+            p = cv.pts(pts)
+            if name.endswith("(est)") or name.endswith("_est"):
+                for k in range(0, len(p) - 1, 2):
+                    cv2.line(img, tuple(p[k]), tuple(p[k + 1]), col, 2, cv2.LINE_AA)
+            else:
+                cv2.polylines(img, [p], False, col, 2, cv2.LINE_AA)
+            cv2.circle(img, tuple(p[0]), 5, col, -1)
+            cv2.drawMarker(img, tuple(p[-1]), col, cv2.MARKER_TILTED_CROSS, 12, 2)
+        cv2.putText(img, name, (cv.w - 200, legend_y), cv2.FONT_HERSHEY_SIMPLEX, 0.5, col, 2, cv2.LINE_AA)
+        legend_y += 20
+    cv2.imwrite(str(Path(path_png)), img)
+    return img
