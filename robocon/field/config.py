@@ -22,7 +22,7 @@ WORLD_DEFAULTS = {
     "gyro": GYRO_DEFAULTS,
     "encoders": ENCODER_DEFAULTS,
     "fibre": FIBRE_DEFAULTS,
-    "others": {},  # other robots: name -> {"start": ..., "script": [...]} (others.py)
+    "others": None,  # other robots: None = others.DEFAULT_OTHERS, {} = none, or name -> {...} (others.py)
     "camera": {},  # camera overrides (camera.py CAMERA_DEFAULTS)
 }
 

@@ -1,5 +1,156 @@
-"""Other robots on the field (filled in below)."""
+"""The other robots: partner bridge car, our manual robot, two rival robots.
+
+Each is a pymunk box driven by a scripted behaviour - a list of steps run in
+order (optionally looped). A robot tracks a desired velocity with a force limited
+by its "motor" (``force_n``), so pushing and being pushed are physical: a robot
+that blocks a corridor holds its point with a stiff servo, one that pushes leans on
+whatever is in the way with ``push_force_n``. They are not differential drives
+(their drive trains are not in the thesis); they turn to face their motion.
+
+Script steps (times in seconds of virtual time, points in field mm):
+  {"op": "goto", "to": [x, y], "speed": 1000}      drive there, done within 30 mm
+  {"op": "wait", "s": 2.0}                          stand still (brakes on)
+  {"op": "wait_until", "s": 20.0}                   until that match time
+  {"op": "block", "at": [x, y], "s": 10.0}          hold a point stiffly for s
+  {"op": "push", "to": [x, y], "speed": 800, "s": 3.0}   drive at full push force for s
+  {"op": "take", "block": "white_rival_1"}          grip a block within reach (referee scores it)
+Configuration: ``others`` = {name: {"start": [x, y, hdg], "size": [l, w], "mass_kg": m,
+"side": "own"|"rival", "colour": [b, g, r], "script": [...], "loop": false}}; a missing
+start falls back to the field's ``robots.<name>.start``.
+"""
+
+from math import atan2, cos, hypot, pi, sin
+
+import pymunk
+
+from robocon.units import S
+
+#: Assumed sizes and masses (the thesis describes only our robot); docs/FIELD.md.
+DEFAULT_OTHERS = {
+    "bridge_car": {"side": "own", "size": [700.0, 500.0], "mass_kg": 25.0, "colour": [200, 90, 30],
+                   "script": [{"op": "wait", "s": 3.0}, {"op": "goto", "to": [4000.0, -800.0], "speed": 1000.0}, {"op": "wait", "s": 1e9}]},
+    "manual": {"side": "own", "size": [800.0, 800.0], "mass_kg": 40.0, "colour": [160, 60, 60],
+               "script": [{"op": "wait", "s": 1e9}]},
+    "rival_auto": {"side": "rival", "size": [700.0, 700.0], "mass_kg": 30.0, "colour": [40, 40, 200],
+                   "script": [{"op": "wait", "s": 2.0}, {"op": "goto", "to": [4000.0, 800.0], "speed": 1500.0}, {"op": "wait", "s": 1e9}]},
+    "rival_manual": {"side": "rival", "size": [800.0, 800.0], "mass_kg": 40.0, "colour": [60, 60, 160],
+                     "script": [{"op": "wait", "s": 1e9}]},
+}
+FORCE_N = 150.0  # drive force limit of a scripted robot
+PUSH_FORCE_N = 300.0  # while pushing or blocking
+TURN_RATE = 3.0  # rad/s of heading servo
+REACH_MM = 500.0  # a "take" grips a block this close to the robot's centre
+OPS = ("goto", "wait", "wait_until", "block", "push", "take")
 
 
-def add_other_robots(world, config: dict) -> dict:
-    return {}
+class OtherRobot:
+    def __init__(self, world, name: str, cfg: dict):
+        self.name = name
+        self.world = world
+        self.side = cfg.get("side", "rival")
+        self.colour = tuple(cfg.get("colour", (40, 40, 200)))
+        start = cfg.get("start") or world.field.robots[name]
+        l, w = cfg.get("size", (700.0, 700.0))
+        self.size = (l, w)
+        m = cfg.get("mass_kg", 30.0)
+        verts = [(l / 2, w / 2), (-l / 2, w / 2), (-l / 2, -w / 2), (l / 2, -w / 2)]
+        self.body = pymunk.Body(m, pymunk.moment_for_poly(m, verts))
+        self.body.angle = start[2] * pi / 180.0
+        self.body.position = (start[0], start[1])
+        self.shape = pymunk.Poly(self.body, verts)
+        self.shape.friction = 0.4
+        self.shape.elasticity = 0.1
+        world.space.add(self.body, self.shape)
+        self.script = list(cfg.get("script", []))
+        for i, st in enumerate(self.script):
+            if st.get("op") not in OPS:
+                raise ValueError(f"others.{name}.script[{i}].op must be one of {', '.join(OPS)}, got {st.get('op')!r}")
+        self.loop = bool(cfg.get("loop", False))
+        self.i = 0
+        self._t_start = None  # when the current step began
+        self.m = m
+        self.taken: list[str] = []
+
+    def _advance(self, t: float) -> None:
+        self.i += 1
+        if self.i >= len(self.script) and self.loop:
+            self.i = 0
+        self._t_start = t
+
+    def control(self, t0_ns: int, dt: float) -> None:
+        b = self.body
+        t = t0_ns / S
+        if self._t_start is None:
+            self._t_start = t
+        vx = vy = 0.0
+        hold = None
+        fmax = FORCE_N
+        if self.i < len(self.script):
+            st = self.script[self.i]
+            op = st["op"]
+            if op == "goto":
+                tx, ty = st["to"]
+                dx, dy = tx - b.position.x, ty - b.position.y
+                d = hypot(dx, dy)
+                if d < 30.0:
+                    self._advance(t)
+                    hold = (tx, ty)
+                else:
+                    sp = min(st.get("speed", 1000.0), 2.0 * d)  # slow down over the last half second
+                    vx, vy = sp * dx / d, sp * dy / d
+            elif op == "wait":
+                if t - self._t_start >= st["s"]:
+                    self._advance(t)
+            elif op == "wait_until":
+                if t >= st["s"]:
+                    self._advance(t)
+            elif op == "block":
+                hold = tuple(st["at"])
+                fmax = PUSH_FORCE_N
+                if t - self._t_start >= st["s"]:
+                    self._advance(t)
+            elif op == "push":
+                tx, ty = st["to"]
+                dx, dy = tx - b.position.x, ty - b.position.y
+                d = max(hypot(dx, dy), 1e-6)
+                sp = st.get("speed", 800.0)
+                vx, vy = sp * dx / d, sp * dy / d
+                fmax = PUSH_FORCE_N
+                if t - self._t_start >= st["s"]:
+                    self._advance(t)
+            elif op == "take":
+                self.world.try_grip(self.name, st["block"], REACH_MM)
+                self._advance(t)
+        v = b.velocity
+        if hold is not None:
+            # stiff position servo: ~5 Hz, well damped
+            ax = 1000.0 * (hold[0] - b.position.x) - 60.0 * v.x
+            ay = 1000.0 * (hold[1] - b.position.y) - 60.0 * v.y
+        else:
+            ax = (vx - v.x) / 0.05
+            ay = (vy - v.y) / 0.05
+        fx, fy = self.m * ax, self.m * ay
+        lim = fmax * 1000.0  # N -> kg mm/s^2
+        f = hypot(fx, fy)
+        if f > lim:
+            fx, fy = fx * lim / f, fy * lim / f
+        b.force = (fx, fy)
+        # face the direction of motion when moving; otherwise hold the heading
+        sp = hypot(vx, vy)
+        if sp > 50.0:
+            err = atan2(vy, vx) - b.angle
+            err = atan2(sin(err), cos(err))
+            w_des = max(-TURN_RATE, min(TURN_RATE, 4.0 * err))
+        else:
+            w_des = 0.0
+        b.torque = b.moment * (w_des - b.angular_velocity) / 0.05
+
+
+def add_other_robots(world, config) -> dict:
+    cfg = DEFAULT_OTHERS if config is None else config
+    robots = {}
+    for name, c in cfg.items():
+        r = OtherRobot(world, name, c)
+        robots[name] = r
+        world._pre_step.append(r.control)
+    return robots

@@ -28,9 +28,12 @@ from robocon.field.encoders import MeasuringWheel
 from robocon.field.fibre import FibreTriangle
 from robocon.field.gyro import Gyro941
 from robocon.field.layout import load_field
+from robocon.field.others import add_other_robots
 from robocon.field.statics import add_static_geometry
 
 SIDES = ("left", "right")
+GRIPPER_AHEAD_MM = 100.0  # gripper point ahead of a robot's front, assumed
+GRIP_REACH_MM = 150.0  # our gripper closes on a block this close to that point, assumed
 
 
 def _wrap_deg(a_rad: float) -> float:
@@ -74,11 +77,9 @@ class World:
         self._fibre_hold: list = []
         self.others = None
         self._pre_step = []  # callables(t0_ns, dt) run before each physics step (other robots)
-        self._post_init(cfg)
-
-    def _post_init(self, cfg: dict) -> None:
-        from robocon.field.others import add_other_robots
-
+        #: block name -> [x, y, holder or None]; carried blocks ride at the holder's gripper
+        self.blocks = {b.name: [b.center[0], b.center[1], None] for b in self.field.blocks}
+        self.block_log: list[dict] = []  # take / place events for the referee
         self.others = add_other_robots(self, cfg["others"])
 
     # -- commands ---------------------------------------------------------------
@@ -98,6 +99,44 @@ class World:
     def set_motor_duty(self, side: str, t_ns: int, duty: float) -> None:
         """PWM duty (-1..1) of one motor box, from t_ns on (thesis 5.3)."""
         self._command(side, t_ns, "duty", duty)
+
+    def set_gripper(self, t_ns: int, closed: bool) -> None:
+        """Our robot's gripper (mechanism board): closing at t_ns grips the nearest
+        free block within ``GRIP_REACH_MM`` of the gripper point; opening puts it down."""
+        if t_ns < self.time_ns:
+            raise ValueError(f"gripper command at {t_ns} ns is before the world time {self.time_ns} ns")
+        self._seq += 1
+        self._pending_cmd.append((t_ns, self._seq, "robot", "grip", 1.0 if closed else 0.0))
+        self._pending_cmd.sort()
+
+    def gripper_point(self, name: str) -> tuple[float, float]:
+        if name == "robot":
+            b, ahead = self.robot.body, self.config["chassis"]["front_mm"] + GRIPPER_AHEAD_MM
+        else:
+            o = self.others[name]
+            b, ahead = o.body, o.size[0] / 2 + GRIPPER_AHEAD_MM
+        return b.local_to_world((ahead, 0.0))
+
+    def try_grip(self, holder: str, block: str | None, reach: float) -> str | None:
+        """Give ``holder`` the named (or nearest) free block within ``reach`` of its gripper."""
+        gx, gy = self.gripper_point(holder)
+        best, best_d = None, reach
+        for name, st in self.blocks.items():
+            if st[2] is None and (block is None or name == block):
+                d = ((st[0] - gx) ** 2 + (st[1] - gy) ** 2) ** 0.5
+                if d <= best_d:
+                    best, best_d = name, d
+        if best is not None:
+            self.blocks[best][2] = holder
+            self.block_log.append({"t_ns": self._t_phys, "event": "take", "robot": holder, "block": best})
+        return best
+
+    def release(self, holder: str) -> None:
+        gx, gy = self.gripper_point(holder)
+        for name, st in self.blocks.items():
+            if st[2] == holder:
+                st[0], st[1], st[2] = gx, gy, None
+                self.block_log.append({"t_ns": self._t_phys, "event": "place", "robot": holder, "block": name, "at": (gx, gy)})
 
     # -- stepping ---------------------------------------------------------------
     def step_to(self, t_ns: int) -> None:
@@ -130,6 +169,12 @@ class World:
             lim = t0 + dt_ns // 2
             while pend and pend[0][0] <= lim:
                 _, _, side, mode, value = pend.pop(0)
+                if mode == "grip":
+                    if value:
+                        self.try_grip("robot", None, GRIP_REACH_MM)
+                    else:
+                        self.release("robot")
+                    continue
                 box = (robot.left if side == "left" else robot.right).box
                 if mode == "speed":
                     box.command_speed(value)
@@ -165,6 +210,12 @@ class World:
         out.append((t1, "gyro", "gyro_ain", (self.gyro.sample(degrees(w)),)))
         (dl, sl), (dr, sr) = counts
         out.append((t1, "nav", "encoders", (dl, sl, dr, sr)))
+
+    def carried_positions(self) -> None:
+        """Move carried blocks to their holders' gripper points (for drawing and the camera)."""
+        for st in self.blocks.values():
+            if st[2] is not None:
+                st[0], st[1] = self.gripper_point(st[2])
 
     # -- observation ------------------------------------------------------------
     def take_samples(self) -> list:

@@ -18,7 +18,7 @@ def drive(world, left, right, seconds, quantum=MS):
 
 
 def test_straight_line_2m_follows_kinematics():
-    w = World(config={"start": (1000.0, -4000.0, 90.0)}, seed=3)
+    w = World(config={"start": (1000.0, -4000.0, 90.0), "others": {}}, seed=3)
     drive(w, 1000.0, 1000.0, 2.2)
     drive(w, 0.0, 0.0, 0.6)
     x, y, hdg = w.true_pose()
@@ -29,7 +29,7 @@ def test_straight_line_2m_follows_kinematics():
 
 
 def test_spin_in_place_turns_about_the_rotation_centre():
-    w = World(config={"start": (4000.0, -3000.0, 0.0)}, seed=3)
+    w = World(config={"start": (4000.0, -3000.0, 0.0), "others": {}}, seed=3)
     track = w.config["chassis"]["drive_track_mm"]
     rim = 300.0
     drive(w, -rim, rim, 3.0)
@@ -41,7 +41,7 @@ def test_spin_in_place_turns_about_the_rotation_centre():
 
 def test_samples_come_in_time_order_whatever_the_quantum():
     for q in (50_000, 700_000, 5 * MS):
-        w = World(config={"start": (4000.0, -3000.0, 45.0)}, seed=1)
+        w = World(config={"start": (4000.0, -3000.0, 45.0), "others": {}}, seed=1)
         s = drive(w, 800.0, 700.0, 1.0, quantum=q)
         ts = [e[0] for e in s]
         assert ts == sorted(ts)
