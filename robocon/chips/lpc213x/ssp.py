@@ -1,0 +1,208 @@
+"""LPC213x SSP (SPI1), an ARM PL022 (UM10120 chapter 13), in SPI frame format.
+
+Registers SSPCR0 (DSS, FRF, CPOL, CPHA, SCR), SSPCR1 (LBM, SSE, MS, SOD), SSPDR,
+SSPSR (TFE, TNF, RNE, RFF, BSY), SSPCPSR, SSPIMSC, SSPRIS, SSPMIS, SSPICR; 8-frame
+TX and RX FIFOs.
+
+Master (MS = 0, SSE = 1): frames leave the TX FIFO back to back at
+PCLK / (CPSDVSR * (SCR+1)); each calls ``endpoint.transfer(mosi, bits, mode, hz)``
+at its start and pushes MISO into the RX FIFO at its end (LBM loops MOSI back).
+No gap is modelled between frames (slave selects are GPIO pins, thesis 3.5.2).
+
+Slave (MS = 1): a write of SSPDR pushes a word into the TX FIFO and emits
+``("load", word)`` on port "SSP"; a change of frame format in CR0/CR1 emits
+``("cfg", bits, mode)``. Input ``("frame", mosi, flags)`` on port "SSP" is one frame
+clocked by the remote master: MOSI goes to the RX FIFO and one TX word is used up
+unless ``flags & STALE`` (the master saw nothing loaded). SOD is stored only: the
+bus decides who drives MISO.
+
+Either way a word arriving at a full RX FIFO is lost and sets RORRIS. RXRIS: RX
+FIFO at least half full; TXRIS: TX FIFO at least half empty; RTRIS: RX FIFO not
+empty and neither read nor written for 32 bit periods.
+"""
+
+from collections import deque
+
+from robocon.bus.records import STALE
+from robocon.units import S
+
+FIFO_DEPTH = 8
+HALF = FIFO_DEPTH // 2
+RT_BITS = 32
+CR0_CPOL, CR0_CPHA = 0x40, 0x80
+CR1_LBM, CR1_SSE, CR1_MS, CR1_SOD = 0x01, 0x02, 0x04, 0x08
+SR_TFE, SR_TNF, SR_RNE, SR_RFF, SR_BSY = 0x01, 0x02, 0x04, 0x08, 0x10
+RORIM, RTIM, RXIM, TXIM = 0x01, 0x02, 0x04, 0x08
+
+
+class Ssp:
+    __slots__ = ("mcu", "vic", "line", "pclk", "port", "endpoint", "cr0", "cr1", "cpsr", "imsc",
+                 "ror", "rt", "tx", "rx", "busy", "bits", "mode", "frame_ns", "hz", "_cfg",
+                 "rx_last", "_rt_ev", "_line", "_rbr")
+
+    def __init__(self, mcu, vic, channel: int, pclk_hz, port: str = "SSP"):
+        self.mcu = mcu
+        self.vic = vic
+        self.line = 1 << channel
+        self.pclk = pclk_hz
+        self.port = port
+        self.endpoint = None
+        self.cr0 = self.cr1 = self.cpsr = self.imsc = 0
+        self.ror = self.rt = False
+        self.tx = deque()
+        self.rx = deque()
+        self.busy = False
+        self._cfg = None
+        self.rx_last = 0
+        self._rt_ev = None
+        self._line = False
+        self._rbr = 0
+        self._reformat()
+        mcu.add_port(port, self._frame_in)
+
+    def attach(self, endpoint) -> None:
+        """Connect the SPI bus endpoint that answers this master's frames."""
+        self.endpoint = endpoint
+
+    def _reformat(self) -> None:
+        cr0 = self.cr0
+        self.bits = max((cr0 & 0x0F) + 1, 4)
+        self.mode = (1 if cr0 & CR0_CPHA else 0) | (2 if cr0 & CR0_CPOL else 0)
+        div = max(self.cpsr, 2) * ((cr0 >> 8) + 1)
+        self.hz = self.pclk / div
+        self.frame_ns = (self.bits * div * S + self.pclk // 2) // self.pclk
+        if self.cr1 & CR1_MS:
+            cfg = (self.bits, self.mode)
+            if cfg != self._cfg:
+                self._cfg = cfg
+                self.mcu.emit(self.port, ("cfg", self.bits, self.mode))
+
+    # -- interrupts ----------------------------------------------------------------
+    def _ris(self) -> int:
+        return ((RORIM if self.ror else 0) | (RTIM if self.rt else 0)
+                | (RXIM if len(self.rx) >= HALF else 0) | (TXIM if len(self.tx) <= HALF else 0))
+
+    def _update_irq(self) -> None:
+        ip = (self._ris() & self.imsc) != 0
+        if ip != self._line:
+            self._line = ip
+            if ip:
+                self.vic.set_line(self.line)
+            else:
+                self.vic.clear_line(self.line)
+
+    def _push_rx(self, word: int) -> None:
+        if len(self.rx) >= FIFO_DEPTH:
+            self.ror = True
+        else:
+            self.rx.append(word)
+        self.rx_last = self.mcu.now
+        if self._rt_ev is None:
+            self._rt_ev = self.mcu.at(self.rx_last + self._rt_ns(), self._rt_check)
+
+    def _rt_ns(self) -> int:
+        return self.frame_ns * RT_BITS // self.bits
+
+    def _rt_check(self, _arg) -> None:
+        self._rt_ev = None
+        if not self.rx:
+            return
+        due = self.rx_last + self._rt_ns()
+        if self.mcu.now >= due:
+            self.rt = True
+            self._update_irq()
+        else:
+            self._rt_ev = self.mcu.at(due, self._rt_check)
+
+    # -- master -----------------------------------------------------------------------
+    def _kick(self) -> None:
+        if self.busy or not self.tx or (self.cr1 & (CR1_SSE | CR1_MS)) != CR1_SSE:
+            return
+        word = self.tx.popleft()
+        if self.cr1 & CR1_LBM:
+            miso = word
+        elif self.endpoint is not None:
+            miso = self.endpoint.transfer(word, self.bits, self.mode, self.hz)
+        else:
+            miso = 0
+        self.busy = True
+        self.mcu.at(self.mcu.now + self.frame_ns, self._done, miso)
+
+    def _done(self, miso) -> None:
+        self.busy = False
+        self._push_rx(miso)
+        self._kick()
+        self._update_irq()
+
+    # -- slave ------------------------------------------------------------------------
+    def _frame_in(self, payload) -> None:
+        if (self.cr1 & (CR1_SSE | CR1_MS)) != (CR1_SSE | CR1_MS):
+            return
+        self._push_rx(payload[1])
+        if not payload[2] & STALE and self.tx:
+            self.tx.popleft()
+        self._update_irq()
+
+    # -- registers ----------------------------------------------------------------------
+    def _w_dr(self, v):
+        if len(self.tx) < FIFO_DEPTH:
+            word = v & ((1 << self.bits) - 1)
+            self.tx.append(word)
+            if self.cr1 & CR1_MS:
+                self.mcu.emit(self.port, ("load", word))
+            else:
+                self._kick()
+        self._update_irq()
+
+    def _r_dr(self):
+        if self.rx:
+            self._rbr = self.rx.popleft()
+            self.rx_last = self.mcu.now
+            self.rt = False
+            if self.rx and self._rt_ev is None:
+                self._rt_ev = self.mcu.at(self.rx_last + self._rt_ns(), self._rt_check)
+            self._update_irq()
+        return self._rbr
+
+    def _r_sr(self):
+        tx, rx = self.tx, self.rx
+        return ((SR_TFE if not tx else 0) | (SR_TNF if len(tx) < FIFO_DEPTH else 0)
+                | (SR_RNE if rx else 0) | (SR_RFF if len(rx) >= FIFO_DEPTH else 0)
+                | (SR_BSY if self.busy or (tx and self.cr1 & CR1_SSE) else 0))
+
+    def _w_cr0(self, v):
+        self.cr0 = v & 0xFFFF
+        self._reformat()
+
+    def _w_cr1(self, v):
+        self.cr1 = v & 0x0F
+        self._reformat()
+        self._kick()
+
+    def _w_cpsr(self, v):
+        self.cpsr = v & 0xFE
+        self._reformat()
+
+    def _w_imsc(self, v):
+        self.imsc = v & 0x0F
+        self._update_irq()
+
+    def _w_icr(self, v):
+        if v & RORIM:
+            self.ror = False
+        if v & RTIM:
+            self.rt = False
+        self._update_irq()
+
+    def registers(self) -> dict:
+        return {
+            "SSPCR0": (lambda: self.cr0, self._w_cr0),
+            "SSPCR1": (lambda: self.cr1, self._w_cr1),
+            "SSPDR": (self._r_dr, self._w_dr),
+            "SSPSR": (self._r_sr, None),
+            "SSPCPSR": (lambda: self.cpsr, self._w_cpsr),
+            "SSPIMSC": (lambda: self.imsc, self._w_imsc),
+            "SSPRIS": (self._ris, None),
+            "SSPMIS": (lambda: self._ris() & self.imsc, None),
+            "SSPICR": (None, self._w_icr),
+        }

@@ -1,0 +1,88 @@
+"""LPC213x watchdog: WDMOD, WDTC, WDFEED, WDTV (UM10120 chapter 17).
+
+The counter is loaded from WDTC by a valid feed (0xAA then 0x55) and counts down
+at PCLK/4; WDEN only takes effect with the first feed. At time-out WDINT is set
+(and, without WDRESET, the WDT VIC line raised); with WDRESET the chip resets:
+WDTOF is set, WDMOD is otherwise cleared and ``reset_hook()`` is called (the
+chip's ``on_reset``; restarting firmware is the host's business). A broken feed
+sequence (0xAA followed by anything but 0x55) while running is a time-out now,
+as UM10120 specifies. WDTC below 0xFF is taken as 0xFF.
+"""
+
+from robocon.units import S
+
+WDEN, WDRESET, WDTOF, WDINT = 0x01, 0x02, 0x04, 0x08
+
+
+class Watchdog:
+    __slots__ = ("mcu", "vic", "line", "pclk", "reset_hook", "wdmod", "wdtc", "running",
+                 "_loaded", "_t_load", "_ev", "_aa")
+
+    def __init__(self, mcu, vic, channel: int, pclk_hz: int, reset_hook):
+        self.mcu = mcu
+        self.vic = vic
+        self.line = 1 << channel
+        self.pclk = pclk_hz
+        self.reset_hook = reset_hook
+        self.wdmod = 0
+        self.wdtc = 0xFF
+        self.running = False
+        self._loaded = 0xFF
+        self._t_load = 0
+        self._ev = None
+        self._aa = False
+
+    def _ticks_ns(self, ticks: int) -> int:
+        return -((-ticks * 4 * S) // self.pclk)
+
+    def _feed(self) -> None:
+        if not self.wdmod & WDEN:
+            return
+        self.running = True
+        self._loaded = self.wdtc
+        self._t_load = self.mcu.now
+        self.mcu.cancel(self._ev)
+        self._ev = self.mcu.at(self.mcu.now + self._ticks_ns(self._loaded), self._timeout)
+
+    def _timeout(self, _arg=None) -> None:
+        self._ev = None
+        self.running = False
+        self.wdmod |= WDINT
+        if self.wdmod & WDRESET:
+            self.wdmod = WDTOF
+            self.reset_hook()
+        else:
+            self.vic.set_line(self.line)
+
+    def _w_feed(self, v):
+        v &= 0xFF
+        if v == 0xAA:
+            self._aa = True
+            return
+        if self._aa and v == 0x55:
+            self._aa = False
+            self._feed()
+            return
+        self._aa = False
+        if self.running:
+            self.mcu.cancel(self._ev)
+            self._timeout()
+
+    def _r_tv(self):
+        if not self.running:
+            return self._loaded
+        ticks = (self.mcu.now - self._t_load) * self.pclk // (4 * S)
+        return max(self._loaded - ticks, 0)
+
+    def _w_mod(self, v):
+        # WDEN and WDRESET can only be set by software; WDTOF is cleared by writing 0
+        keep = self.wdmod & (WDEN | WDRESET)
+        self.wdmod = keep | (v & (WDEN | WDRESET)) | (self.wdmod & WDINT) | (v & self.wdmod & WDTOF)
+
+    def registers(self) -> dict:
+        return {
+            "WDMOD": (lambda: self.wdmod, self._w_mod),
+            "WDTC": (lambda: self.wdtc, lambda v: setattr(self, "wdtc", max(v & 0xFFFFFFFF, 0xFF))),
+            "WDFEED": (None, self._w_feed),
+            "WDTV": (self._r_tv, None),
+        }
