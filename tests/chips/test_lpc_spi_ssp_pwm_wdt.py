@@ -1,0 +1,174 @@
+"""SPI0 SPIF rules, SSP master/slave FIFOs, PWM latch and outputs, watchdog."""
+
+from robocon.bus.records import STALE
+from robocon.chips.lpc213x.chip import PCLK_HZ, Lpc2131
+from robocon.units import MS, S, US
+
+
+class FakeEndpoint:
+    def __init__(self, replies):
+        self.replies = list(replies)
+        self.calls = []
+        self.mcu = None
+
+    def transfer(self, mosi, bits, mode, hz):
+        self.calls.append((self.mcu.now, mosi, bits, mode, hz))
+        return self.replies.pop(0)
+
+
+def _spi():
+    chip = Lpc2131("t")
+    ep = FakeEndpoint([0x3C, 0x5A])
+    ep.mcu = chip.mcu
+    chip.spi0.attach(ep)
+    r = chip.regs
+    r.S0SPCCR = 8
+    r.S0SPCR = 0x20 | 0x08  # MSTR, CPHA
+    return chip, r, chip.mcu, ep
+
+
+FRAME8 = round(8 * 8 * S / PCLK_HZ)
+
+
+def test_spi0_frame_calls_endpoint_and_sets_spif_after_bit_time():
+    chip, r, mcu, ep = _spi()
+    r.S0SPDR = 0xA5
+    assert ep.calls == [(0, 0xA5, 8, 1, PCLK_HZ / 8)]
+    mcu.run_until(FRAME8)
+    assert not r.S0SPSR & 0x80
+    mcu.run_until(FRAME8 + 1)
+    assert r.S0SPSR & 0x80
+    assert r.S0SPDR == 0x3C
+
+
+def test_spif_clears_only_by_spsr_read_then_spdr_access():
+    chip, r, mcu, ep = _spi()
+    r.S0SPDR = 0x01
+    mcu.run_until(2 * US)
+    assert r.S0SPDR == 0x3C  # data register alone ...
+    assert chip.spi0.spsr & 0x80  # ... leaves SPIF set
+    assert r.S0SPSR & 0x80
+    assert r.S0SPDR == 0x3C
+    assert not r.S0SPSR & 0x80
+
+
+def test_spdr_write_during_transfer_sets_wcol_and_is_lost():
+    chip, r, mcu, ep = _spi()
+    r.S0SPDR = 0x01
+    r.S0SPDR = 0x02
+    assert r.S0SPSR & 0x40
+    assert len(ep.calls) == 1
+
+
+def _ssp_master(replies):
+    chip = Lpc2131("t")
+    ep = FakeEndpoint(replies)
+    ep.mcu = chip.mcu
+    chip.ssp.attach(ep)
+    r = chip.regs
+    r.SSPCR0 = 0x07  # 8 bits, SPI, mode 0, SCR 0
+    r.SSPCPSR = 8
+    r.SSPCR1 = 0x02  # SSE, master
+    return chip, r, chip.mcu, ep
+
+
+def test_ssp_master_frames_back_to_back_and_rx_fifo_contents():
+    chip, r, mcu, ep = _ssp_master([0x10, 0x11, 0x12, 0x13])
+    for w in (1, 2, 3, 4):
+        r.SSPDR = w
+    assert r.SSPSR & 0x10  # BSY
+    mcu.run_until(10 * US)
+    assert [c[0] for c in ep.calls] == [0, FRAME8, 2 * FRAME8, 3 * FRAME8]
+    assert [c[1] for c in ep.calls] == [1, 2, 3, 4]
+    assert r.SSPSR == 0x07  # TFE, TNF, RNE, idle
+    assert [r.SSPDR for _ in range(4)] == [0x10, 0x11, 0x12, 0x13]
+    assert not r.SSPSR & 0x04
+
+
+def test_ssp_rx_overrun_and_half_full_interrupt():
+    chip, r, mcu, ep = _ssp_master(list(range(9)))
+    r.SSPIMSC = 0x04 | 0x01
+    for w in range(9):
+        r.SSPDR = w
+    mcu.run_until(4 * FRAME8 + 1)
+    assert r.SSPMIS & 0x04
+    mcu.run_until(20 * US)
+    assert r.SSPRIS & 0x01
+    assert [r.SSPDR for _ in range(8)] == list(range(8))
+    r.SSPICR = 0x01
+    assert not r.SSPRIS & 0x01
+
+
+def test_ssp_rx_timeout_after_32_bit_periods():
+    chip, r, mcu, ep = _ssp_master([0x77])
+    r.SSPDR = 1
+    mcu.run_until(FRAME8 + 1)
+    assert not r.SSPRIS & 0x02
+    mcu.run_until(FRAME8 + 4 * FRAME8 + 2)
+    assert r.SSPRIS & 0x02
+
+
+def test_ssp_slave_load_frame_and_stale():
+    chip = Lpc2131("gyro")
+    r, mcu = chip.regs, chip.mcu
+    r.SSPCR0 = 0x07  # 8 bits, mode 0
+    r.SSPCR1 = 0x06  # SSE, slave: the format is announced
+    r.SSPCR0 = 0xC7  # CPOL=1 CPHA=1: announced again
+    r.SSPDR = 0x11
+    r.SSPDR = 0x22
+    assert [p for _t, _n, p in mcu.take_outputs()] == [
+        ("cfg", 8, 0), ("cfg", 8, 3), ("load", 0x11), ("load", 0x22)]
+    mcu.deliver(1000, "SSP", ("frame", 0xA0, 0))
+    mcu.deliver(2000, "SSP", ("frame", 0xA1, STALE))
+    mcu.run_until(3000)
+    assert list(chip.ssp.tx) == [0x22]
+    assert r.SSPDR == 0xA0 and r.SSPDR == 0xA1
+
+
+def test_pwm_latched_duty_and_period_output():
+    chip = Lpc2131("main")
+    r, mcu = chip.regs, chip.mcu
+    r.PINSEL0 = 0x8000  # P0.7 = PWM2
+    r.PWMPR = 0
+    r.PWMMR0 = 999
+    r.PWMMR2 = 250
+    r.PWMMCR = 0x2
+    r.PWMPCR = 1 << 10
+    r.PWMLER = 0x05
+    r.PWMTCR = 0x09
+    mcu.run_until(1 * MS)
+    assert [(n, p) for _t, n, p in mcu.take_outputs()] == [("PWM2", (0.25, round(1000 * S / PCLK_HZ)))]
+    r.PWMMR2 = 500
+    mcu.run_until(2 * MS)
+    assert mcu.take_outputs() == []  # not latched yet
+    r.PWMLER = 0x04
+    t0 = mcu.now
+    mcu.run_until(3 * MS)
+    out = mcu.take_outputs()
+    assert [p for _t, _n, p in out] == [(0.5, round(1000 * S / PCLK_HZ))]
+    assert 0 < out[0][0] - t0 <= round(1000 * S / PCLK_HZ) + 1  # at the next period start
+
+
+def test_watchdog_feed_keeps_alive_and_timeout_resets():
+    chip = Lpc2131("t")
+    r, mcu = chip.regs, chip.mcu
+    resets = []
+    chip.on_reset = lambda: resets.append(mcu.now)
+    r.WDTC = 11059  # 11059 * 4 / PCLK = 1 ms
+    r.WDMOD = 0x03
+    timeout = -((-11059 * 4 * S) // PCLK_HZ)
+
+    def main():
+        for _ in range(5):
+            r.WDFEED = 0xAA
+            r.WDFEED = 0x55
+            yield 900 * US
+        while True:
+            yield 1 * MS
+
+    mcu.start(main())
+    mcu.run_until(4 * 900 * US + timeout)
+    assert resets == []
+    mcu.run_until(4 * 900 * US + timeout + 1)
+    assert resets == [4 * 900 * US + timeout]
+    assert r.WDMOD & 0x04  # WDTOF
