@@ -37,21 +37,24 @@ def load_object(spec: str):
 class BoardHost:
     """Build one board from the wiring and run it quantum by quantum."""
 
-    def __init__(self, name: str, wiring: dict, seed: int, config: dict | None = None):
-        self.name = name
+    def __init__(self, name: str, wiring: dict, seed: int, rom: dict | None = None):
         spec = wiring["boards"][name]
-        self.chip = _chip_class(spec["chip"])(name)
-        self.mcu = self.chip.mcu
+        self._setup(name, _chip_class(spec["chip"])(name), wiring, spec.get("devices", []))
+        self._wire_sensors(spec.get("sensors", {}))
+        self.firmware = load_object(spec["firmware"])(self.chip, rom)
+        self.mcu.start(self.firmware.main())
+
+    def _setup(self, name: str, chip, wiring: dict, devices) -> None:
+        self.name = name
+        self.chip = chip
+        self.mcu = chip.mcu
         self.devices = {}
         self._converters: dict[str, object] = {RECORD_PORT: None}
         self._slave_format: dict[str, tuple[int, int]] = {}
-        for dev in spec.get("devices", []):
+        for dev in devices:
             self.devices[dev["name"]] = self._build_device(dev)
         for link in wiring["links"]:
             self._wire_link(link)
-        self._wire_sensors(spec.get("sensors", {}))
-        self.firmware = load_object(spec["firmware"])(self.chip)
-        self.mcu.start(self.firmware.main())
 
     # -- building -------------------------------------------------------------
     def _build_device(self, dev: dict):

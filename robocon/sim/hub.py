@@ -25,7 +25,7 @@ _by_time = itemgetter(0)
 
 
 class Hub:
-    def __init__(self, boards, devices, links, world, capture, quantum_ns: int, stops=None):
+    def __init__(self, boards, devices, links, world, capture, quantum_ns: int):
         self.boards = list(boards)  # LocalNode / RemoteNode, in wiring order
         self.devices = list(devices)  # hosts run in the hub, before the world
         self.links = {link.name: link for link in links}
@@ -34,7 +34,6 @@ class Hub:
         self.quantum = quantum_ns
         self.now = 0
         self.records_written = 0
-        self._stops = dict(stops or {})  # board -> virtual time it stops (fault injection)
         self._next = {node.name: 0 for node in self.boards + self.devices}
         self._pending: list = []  # heap of (t, seq, node, port, payload)
         self._seq = 0
@@ -68,7 +67,7 @@ class Hub:
         for node in self.boards:
             name = node.name
             d = due.get(name)
-            if (d or nxt[name] < t1) and self._running(name, t1):
+            if d or nxt[name] < t1:
                 node.grant(t1, d or [])
                 granted.append(node)
         for node in granted:
@@ -77,10 +76,6 @@ class Hub:
                 outputs.append(recs)
         self._route(outputs, sensors, t1)
         self.now = t1
-
-    def _running(self, name: str, t1: int) -> bool:
-        stop = self._stops.get(name)
-        return stop is None or t1 <= stop
 
     def _take_due(self, t1: int) -> dict:
         due: dict = {}

@@ -1,0 +1,182 @@
+"""The `robocon` command: run a match, look at a capture, replay it, draw the field.
+
+Exit status everywhere: 0 success, 1 a replay that differs, 2 bad input (one
+line on stderr, no traceback), 3 the simulation itself failed (a board died or
+hung; the capture up to that point is kept).
+"""
+
+import argparse
+import sys
+
+EXIT_OK, EXIT_DIFFERS, EXIT_BAD_INPUT, EXIT_SIM_FAILED = 0, 1, 2, 3
+
+
+class _Parser(argparse.ArgumentParser):
+    """argparse that exits with status 2 and one line, as every robocon error does."""
+
+    def error(self, message):
+        self.exit(EXIT_BAD_INPUT, f"robocon: {message}\n")
+
+
+def _add_match(sub):
+    p = sub.add_parser(
+        "match",
+        help="run a match and write capture.rbcap and summary.json",
+        description="Run a match of the whole robot on virtual time.",
+        epilog="example: robocon match --duration 10 --seed 3 --out out/ --fault rs485:ber=1e-4",
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    p.add_argument("--seed", type=int, default=0, help="match seed (default 0)")
+    p.add_argument("--duration", type=float, default=10.0, help="virtual seconds to run (default 10)")
+    p.add_argument("--out", default="out", help="output folder (default ./out/)")
+    p.add_argument("--mode", default="multiprocess", help="multiprocess (default) or inprocess")
+    p.add_argument("--quantum-us", type=int, default=1000, help="lockstep quantum, 50..5000 us (default 1000)")
+    p.add_argument(
+        "--fault",
+        action="append",
+        default=[],
+        metavar="LINK:OPT=V[,OPT=V]",
+        help="seeded fault on a link: ber=RATE, drop=RATE, stuck=0|1 (repeatable)",
+    )
+    p.add_argument("--wiring", help="wiring file (default: the package's wiring.toml)")
+    p.add_argument("--watchdog", type=float, default=10.0, help="wall seconds a board may go silent (default 10)")
+    p.add_argument("--no-progress", action="store_true", help="do not show the progress bar")
+    p.set_defaults(func=_cmd_match)
+
+
+def _cmd_match(args) -> int:
+    from robocon.sim.match import MatchConfig, run_match
+    from robocon.sim.progress import ProgressBar
+
+    cfg = MatchConfig(
+        seed=args.seed,
+        duration_s=args.duration,
+        mode=args.mode,
+        quantum_us=args.quantum_us,
+        faults=args.fault,
+        out=args.out,
+        wiring=args.wiring,
+        watchdog_s=args.watchdog,
+    )
+    cfg.check()
+    with ProgressBar(cfg.duration_s, enabled=not args.no_progress) as bar:
+        summary = run_match(cfg, progress=bar.update)
+    pose = summary["final_pose_true"]
+    est = summary["final_pose_estimated"]
+    print(
+        f"match done: {summary['duration_s']:g} s virtual in {summary['wall_s']:g} s wall "
+        f"({summary['realtime_factor']}x real time); final pose true {pose}, estimated {est}; "
+        f"wrote {args.out}/capture.rbcap and {args.out}/summary.json"
+    )
+    return EXIT_OK
+
+
+def _add_capture(sub):
+    p = sub.add_parser("capture", help="show or export a capture", description="Look at a bus capture.")
+    csub = p.add_subparsers(dest="capture_cmd", required=True, parser_class=_Parser)
+    show = csub.add_parser(
+        "show",
+        help="decoded listing of a capture",
+        description="List every record of a capture, with protocol frames decoded.",
+        epilog="example: robocon capture show out/capture.rbcap --link rs485 --json | head",
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    show.add_argument("file")
+    show.add_argument("--link", help="only this link")
+    show.add_argument("--json", action="store_true", help="one JSON object per line")
+    show.set_defaults(func=_cmd_show)
+    export = csub.add_parser(
+        "export",
+        help="export waveforms for sigrok/PulseView",
+        description="Write the capture as a VCD of 1-bit signals that sigrok-cli and PulseView decode.",
+        epilog="example: robocon capture export out/capture.rbcap --vcd out/bus.vcd",
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    export.add_argument("file")
+    export.add_argument("--vcd", required=True, metavar="OUT.vcd")
+    export.set_defaults(func=_cmd_export)
+
+
+def _cmd_show(args) -> int:
+    from robocon.bus.show import show_lines
+
+    out = sys.stdout
+    try:
+        for line in show_lines(args.file, link=args.link, as_json=args.json):
+            out.write(line + "\n")
+    except BrokenPipeError:
+        sys.stderr.close()  # `| head` closed the pipe: not an error
+    return EXIT_OK
+
+
+def _cmd_export(args) -> int:
+    from robocon.bus.vcd import export_vcd
+
+    export_vcd(args.file, args.vcd)
+    print(f"wrote {args.vcd}")
+    return EXIT_OK
+
+
+def _add_replay(sub):
+    p = sub.add_parser(
+        "replay",
+        help="re-run a capture and compare",
+        description=(
+            "Re-run the match recorded in a capture and compare every recorded event; with --board, "
+            "run that board's firmware alone on its recorded inputs and compare its outputs."
+        ),
+        epilog="examples:\n  robocon replay out/capture.rbcap\n  robocon replay out/capture.rbcap --board nav",
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    p.add_argument("file")
+    p.add_argument("--board", help="replay this board alone")
+    p.add_argument("--mode", default="inprocess", help="inprocess (default) or multiprocess")
+    p.set_defaults(func=_cmd_replay)
+
+
+def _cmd_replay(args) -> int:
+    from robocon.sim.replay import replay
+
+    result = replay(args.file, board=args.board, mode=args.mode)
+    print(result.summary_line())
+    return EXIT_OK if result.identical else EXIT_DIFFERS
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = _Parser(
+        prog="robocon",
+        description="Firmware-faithful simulation of a 2008 Robocon robot: every board's firmware on "
+        "virtual time, joined by emulated byte links, driving a pymunk chassis.",
+        epilog="examples:\n  robocon match --duration 10\n  robocon capture show out/capture.rbcap --link nav_ssp\n"
+        "  robocon replay out/capture.rbcap --board nav",
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    sub = parser.add_subparsers(dest="cmd", required=True, parser_class=_Parser)
+    _add_match(sub)
+    _add_capture(sub)
+    _add_replay(sub)
+    return parser
+
+
+def main(argv=None) -> int:
+    from robocon.bus.capture import CaptureError
+    from robocon.sim.match import ConfigError
+    from robocon.sim.nodes import BoardFault
+    from robocon.sim.wiring import WiringError
+
+    args = build_parser().parse_args(argv)
+    try:
+        return args.func(args)
+    except BoardFault as exc:
+        print(f"robocon: {exc} (see fault.log in the output folder)", file=sys.stderr)
+        return EXIT_SIM_FAILED
+    except (ConfigError, WiringError, CaptureError, FileNotFoundError) as exc:
+        print(f"robocon: {exc}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    except KeyboardInterrupt:
+        print("robocon: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,194 @@
+"""Main board firmware (LPC2138): pose keeping, the control period and the RS-485 bus.
+
+What runs where:
+- EINT0 (data ready from the navigation board, every 5 ms, 4.2.1): the handler
+  takes the eight-word angle/mileage frame out of the SSP receive FIFO and runs
+  the dead reckoning of formulas (4.5)/(4.6) (`fls.py`).
+- The superloop, every 20 ms by a polled Timer0 flag (5.3: the serial speed
+  commands to the two motor boxes cost 8 ms each, so the period was 20 ms): the
+  motion step (`motion.py`) and the speed commands, left and right in turns
+  (5.3: "轮流改变对两个控制盒发送顺序").
+- At start: raise the "ready" line to the navigation board (4.2.1) and ask the
+  mechanism board and the vision laptop for their status.
+"""
+
+from robocon.chips.lpc213x import vic
+from robocon.chips.lpc213x.ssp import SSPSR_RNE
+from robocon.chips.lpc213x.uart import LSR_DR, LSR_TEMT, LSR_THRE
+from robocon.mcu_main.fls import Fls
+from robocon.mcu_main.motion import GoStraightLine
+from robocon.mcu_main.pins import MAIN_READY, RS485_DE
+from robocon.protocols import nav_frame, rs485, vision
+
+PCLK_HZ = 44_236_800  # 11.0592 MHz x 4 (3.5.2)
+CONTROL_PERIOD_S = 0.020  # 5.3
+UART_DIVISOR_115200 = 24  # 44.2368 MHz / (16 * 24) = 115200 baud
+REPLY_TIMEOUT_S = 0.012  # longer than a motor box's 8 ms command-and-acknowledge (5.3)
+NAV_FRAME_TIMEOUT_S = 0.0002  # the eight SSP frames follow the EINT edge within ~25 us
+STRAIGHT_LINE_MM = 2000.0  # the walking skeleton's drive
+
+
+def _ticks(seconds: float) -> int:
+    return round(PCLK_HZ * seconds)
+
+
+class MainFirmware:
+    def __init__(self, chip, rom=None):
+        self.r = chip.regs
+        rom = rom or {}
+        x, y, heading = rom.get("start_pose", (0.0, 0.0, 0.0))
+        self.fls = Fls(x, y, heading)
+        self.motion = GoStraightLine(self.fls, STRAIGHT_LINE_MM)
+        self.send_left_first = True
+        self.replies = {}
+        self.timeouts = 0
+        self.nav_frames = 0
+        self.nav_errors = 0
+        self.vision_status = None
+        self.mech_status = None
+        self._rs485 = rs485.Parser()
+        self._vision = vision.Parser()
+
+    # -- set-up ---------------------------------------------------------------
+    def InitUart(self, n: int):
+        r = self.r
+        setattr(r, f"U{n}LCR", 0x83)  # 8N1, DLAB
+        setattr(r, f"U{n}DLL", UART_DIVISOR_115200 & 0xFF)
+        setattr(r, f"U{n}DLM", UART_DIVISOR_115200 >> 8)
+        setattr(r, f"U{n}LCR", 0x03)
+        setattr(r, f"U{n}FCR", 0x07)  # FIFOs on and reset, RX trigger 1
+
+    def InitSsp(self):
+        r = self.r
+        r.SSPCR0 = 0x0F  # 16-bit frames, mode 0
+        r.SSPCR1 = 0x04 | 0x02  # slave, enabled
+
+    def InitNavIrq(self):
+        r = self.r
+        r.PINSEL1 = r.PINSEL1 | 0x01  # P0.16 = EINT0
+        r.EXTMODE = 0x01  # edge
+        r.EXTPOLAR = 0x01  # rising: the navigation board raises the line (4.2.1)
+        r.VICVectAddr0 = self.NavFrameIrq
+        r.VICVectCntl0 = 0x20 | vic.EINT0
+        r.EXTINT = 0x01
+        r.VICIntEnable = 1 << vic.EINT0
+
+    def InitTimers(self):
+        r = self.r
+        r.T0MR0 = _ticks(CONTROL_PERIOD_S) - 1
+        r.T0MCR = 0x02  # reset on MR0, polled flag
+        r.T0TCR = 0x02
+        r.T0TCR = 0x01
+        r.T1MCR = 0x04  # Timer1 stops on MR0: a one-shot time-out for replies
+        r.T1TCR = 0x02
+
+    # -- EINT0: the navigation frame ------------------------------------------
+    def NavFrameIrq(self):
+        r = self.r
+        self.StartTimeout(NAV_FRAME_TIMEOUT_S)
+        words = []
+        while len(words) < nav_frame.WORDS:
+            yield lambda: r.SSPSR & SSPSR_RNE or r.T1IR & 0x01
+            if not r.SSPSR & SSPSR_RNE:
+                break
+            words.append(r.SSPDR)
+        decoded = nav_frame.decode(words)
+        if decoded is None:
+            self.nav_errors += 1
+            while r.SSPSR & SSPSR_RNE:  # resynchronise on the next frame
+                _ = r.SSPDR
+        else:
+            self.nav_frames += 1
+            self.fls.update(*decoded)
+        r.EXTINT = 0x01
+        r.VICVectAddr = 0
+
+    # -- the bus ----------------------------------------------------------------
+    def StartTimeout(self, seconds: float):
+        r = self.r
+        r.T1TCR = 0x02
+        r.T1IR = 0x01
+        r.T1MR0 = _ticks(seconds)
+        r.T1TCR = 0x01
+
+    def Rs485Send(self, message: bytes):
+        """Drive the bus (P0.10 enables the transceiver, 3.4.2), send, release after TEMT."""
+        r = self.r
+        r.IO0SET = RS485_DE
+        for value in message:
+            yield lambda: r.U1LSR & LSR_THRE
+            r.U1THR = value
+        yield lambda: r.U1LSR & LSR_TEMT
+        r.IO0CLR = RS485_DE
+
+    def Rs485Transact(self, addr: int, cmd: int, payload: bytes = b""):
+        """Send a command and wait for the addressed node's reply; None on time-out."""
+        r = self.r
+        yield from self.Rs485Send(rs485.encode(addr, cmd, payload))
+        self.StartTimeout(REPLY_TIMEOUT_S)
+        while True:
+            yield lambda: r.U1LSR & LSR_DR or r.T1IR & 0x01
+            if not r.U1LSR & LSR_DR:
+                self.timeouts += 1
+                return None
+            message = self._rs485.feed(r.U1RBR)
+            if message is not None and message[0] == rs485.REPLY | addr and message[1] == cmd:
+                self.replies[addr] = self.replies.get(addr, 0) + 1
+                return message[2]
+
+    def SendMotorSpeeds(self, left: int, right: int):
+        """Speed commands to both boxes, the order alternating each period (5.3)."""
+        order = [(rs485.ADDR_MOTOR_LEFT, left), (rs485.ADDR_MOTOR_RIGHT, right)]
+        if not self.send_left_first:
+            order.reverse()
+        self.send_left_first = not self.send_left_first
+        for addr, speed in order:
+            yield from self.Rs485Transact(addr, rs485.CMD_SPEED, rs485.speed_payload(speed))
+
+    # -- the vision link --------------------------------------------------------
+    def VisionSend(self, message: bytes):
+        r = self.r
+        for value in message:
+            yield lambda: r.U0LSR & LSR_THRE
+            r.U0THR = value
+
+    def PollVision(self):
+        """Take whatever the laptop sent; keep the last status (3.6.3)."""
+        r = self.r
+        while r.U0LSR & LSR_DR:
+            packet = self._vision.feed(r.U0RBR)
+            if packet is not None and packet[0] == vision.TYPE_STATUS:
+                self.vision_status = tuple(packet[1])
+
+    # -- the superloop ----------------------------------------------------------
+    def main(self):
+        r = self.r
+        r.PINSEL0 = 0x05 | (0x05 << 16)  # P0.0/1 UART0, P0.8/9 UART1
+        r.IO0DIR = RS485_DE | MAIN_READY
+        r.IO0CLR = RS485_DE
+        self.InitUart(0)
+        self.InitUart(1)
+        self.InitSsp()
+        self.InitNavIrq()
+        self.InitTimers()
+        r.IO0SET = MAIN_READY
+        yield from self.VisionSend(vision.encode(vision.TYPE_STATUS_QUERY))
+        self.mech_status = yield from self.Rs485Transact(rs485.ADDR_MECH, rs485.CMD_STATUS)
+        while True:
+            yield lambda: r.T0IR & 0x01
+            r.T0IR = 0x01
+            self.PollVision()
+            left, right = self.motion.step(CONTROL_PERIOD_S)
+            yield from self.SendMotorSpeeds(left, right)
+
+    def report(self) -> dict:
+        return {
+            "pose": self.fls.pose(),
+            "nav_frames": self.nav_frames,
+            "nav_errors": self.nav_errors,
+            "replies": {rs485.NODE_NAMES.get(a, a): n for a, n in self.replies.items()},
+            "timeouts": self.timeouts,
+            "mech_status": list(self.mech_status) if self.mech_status else None,
+            "vision_status": list(self.vision_status) if self.vision_status else None,
+            "motion": self.motion.state,
+        }

@@ -1,0 +1,158 @@
+"""Gyro board firmware (LPC2131 + ADS1255): integrate the 941-3AM's rate into an angle.
+
+Thesis 3.5.3: the gyro's analog output, shifted into 0..5 V by an op-amp stage,
+is converted by a TI ADS1255; the sampling rate must exceed 1 kHz (the gyro's
+bandwidth is 500 Hz), so we run the ADC at 2000 SPS. On every /DRDY the board
+reads the 24-bit result (continuous-read mode), turns it into a rate and adds
+rate * T to the angle. The latest angle is kept loaded in the SSP transmit FIFO
+as a gyro frame, for the navigation board to clock out every 5 ms (3.5.2).
+
+Before the match the robot stands still: the first samples measure the zero-rate
+voltage, which is then subtracted (the thesis treats the gyro angle as exact; this
+is how a team gets there).
+"""
+
+from robocon.chips.lpc213x import vic
+from robocon.chips.lpc213x.ssp import SSPSR_TFE
+from robocon.chips.lpc213x.spi import SPIF
+from robocon.mcu_nav.pins import ADC_CS
+from robocon.protocols import gyro_frame
+
+# ADS1255 (datasheet SBAS288): commands, registers and the data-rate code we use
+CMD_WREG = 0x50
+CMD_SELFCAL = 0xF0
+CMD_SYNC = 0xFC
+CMD_WAKEUP = 0x00
+CMD_RDATAC = 0x03
+CMD_RESET = 0xFE
+REG_STATUS, REG_ADCON, REG_DRATE = 0x00, 0x02, 0x03
+DRATE_2000SPS = 0xB0
+SAMPLE_RATE_HZ = 2000
+ADC_FULL_SCALE = 0x7FFFFF
+ADC_VREF_SPAN_V = 5.0  # 2 * VREF (2.5 V), PGA = 1: the 0..5 V input spans 0..0x7FFFFF
+
+# the analog chain as the team calibrated it (3.5.3)
+SCALE_V_PER_DPS = 0.0036  # 941-3AM scale factor, 3.6 mV/(deg/s)
+SHIFT_GAIN = 0.5  # op-amp stage: +/-5 V -> 0..5 V
+T6_NS = 6_600  # datasheet t6: 50 / fCLKIN (7.68 MHz) between a command and reading data
+SPI0_SPCCR = 24  # 44.2368 MHz / 24 = 1.8432 MHz <= fCLKIN / 4 (ADS1255 limit)
+ZERO_SAMPLES = 400  # 0.2 s of standing still to measure the zero-rate voltage
+
+MDEG_PER_DEG = round(1 / gyro_frame.ANGLE_UNIT_DEG)
+
+
+class GyroFirmware:
+    def __init__(self, chip):
+        self.r = chip.regs
+        self.drdy = False
+        self.angle_mdeg = 0.0
+        self.zero_v = None
+        self._zero_sum = 0.0
+        self._zero_n = 0
+        self.samples = 0
+
+    # -- set-up ---------------------------------------------------------------
+    def InitSpi0(self):
+        r = self.r
+        r.S0SPCCR = SPI0_SPCCR
+        r.S0SPCR = 0x20 | 0x08  # MSTR, CPHA = 1 (the ADS1255 samples DIN on SCLK's falling edge)
+
+    def InitSsp(self):
+        """SSP slave to the navigation board: 16-bit frames, mode 0 (3.5.2)."""
+        r = self.r
+        r.SSPCR0 = 0x0F
+        r.SSPCR1 = 0x04 | 0x02  # MS (slave), SSE
+
+    def InitDrdyIrq(self):
+        r = self.r
+        r.PINSEL1 = r.PINSEL1 | 0x01  # P0.16 = EINT0
+        r.EXTMODE = 0x01  # edge
+        r.EXTPOLAR = 0x00  # falling: /DRDY goes low when a result is ready
+        r.VICVectAddr0 = self.DrdyIrq
+        r.VICVectCntl0 = 0x20 | vic.EINT0
+        r.EXTINT = 0x01
+        r.VICIntEnable = 1 << vic.EINT0
+
+    def DrdyIrq(self):
+        self.drdy = True
+        self.r.EXTINT = 0x01
+        self.r.VICVectAddr = 0
+
+    def Spi0Transfer(self, value: int):
+        r = self.r
+        r.S0SPDR = value
+        yield lambda: r.S0SPSR & SPIF
+        _ = r.S0SPSR  # 3.5.2: SPSR before the data register clears SPIF
+        return r.S0SPDR
+
+    def AdcCommand(self, *values):
+        r = self.r
+        r.IO0CLR = ADC_CS
+        for v in values:
+            yield from self.Spi0Transfer(v)
+        r.IO0SET = ADC_CS
+
+    def InitAdc(self):
+        yield from self.AdcCommand(CMD_RESET)
+        yield 1_000_000  # 1 ms: the reset and its calibration
+        yield from self.AdcCommand(CMD_WREG | REG_STATUS, 0x00, 0x04)  # auto-calibrate on, buffer off
+        yield from self.AdcCommand(CMD_WREG | REG_ADCON, 0x00, 0x00)  # PGA = 1
+        yield from self.AdcCommand(CMD_WREG | REG_DRATE, 0x00, DRATE_2000SPS)
+        yield from self.AdcCommand(CMD_SELFCAL)
+        yield lambda: self.drdy
+        self.drdy = False
+        yield from self.AdcCommand(CMD_SYNC)
+        yield from self.AdcCommand(CMD_WAKEUP)
+        yield lambda: self.drdy
+        self.drdy = False
+        r = self.r
+        r.IO0CLR = ADC_CS  # stays selected for continuous read
+        yield from self.Spi0Transfer(CMD_RDATAC)
+        yield T6_NS
+
+    # -- the loop -------------------------------------------------------------
+    def main(self):
+        r = self.r
+        r.IO0DIR = ADC_CS
+        r.IO0SET = ADC_CS
+        self.InitSpi0()
+        self.InitSsp()
+        self.InitDrdyIrq()
+        self.LoadFrame()
+        yield from self.InitAdc()
+        while True:
+            yield lambda: self.drdy
+            self.drdy = False
+            code = yield from self.ReadSample()
+            self.Integrate(code)
+            if r.SSPSR & SSPSR_TFE:
+                self.LoadFrame()
+
+    def ReadSample(self):
+        b2 = yield from self.Spi0Transfer(0)
+        b1 = yield from self.Spi0Transfer(0)
+        b0 = yield from self.Spi0Transfer(0)
+        code = (b2 << 16) | (b1 << 8) | b0
+        return code - (1 << 24) if code & 0x800000 else code
+
+    def Integrate(self, code: int) -> None:
+        volts = code * ADC_VREF_SPAN_V / ADC_FULL_SCALE
+        self.samples += 1
+        if self.zero_v is None:
+            self._zero_sum += volts
+            self._zero_n += 1
+            if self._zero_n == ZERO_SAMPLES:
+                self.zero_v = self._zero_sum / ZERO_SAMPLES
+            return
+        rate_dps = (volts - self.zero_v) / (SHIFT_GAIN * SCALE_V_PER_DPS)
+        self.angle_mdeg += rate_dps * MDEG_PER_DEG / SAMPLE_RATE_HZ
+
+    def LoadFrame(self):
+        r = self.r
+        while r.SSPSR & 0x04:  # RNE: discard what the master clocked in
+            _ = r.SSPDR
+        for w in gyro_frame.encode(round(self.angle_mdeg)):
+            r.SSPDR = w
+
+    def report(self) -> dict:
+        return {"angle_mdeg": self.angle_mdeg, "zero_v": self.zero_v, "samples": self.samples}

@@ -1,0 +1,187 @@
+"""Navigation board firmware (LPC2131): the acquisition loop of thesis Fig. 4.1.
+
+After reset the board configures its peripherals and waits for the main board's
+"ready" line. Then, every 5 ms by a polled timer (4.2.1: "定时采用定时器查询方式"),
+it reads the angle from the gyro board over SSP and the two measuring-wheel
+counters from the encoder board over SPI0, raises the data-ready line to the main
+board's EINT0, clocks the angle/mileage frame to the main board over SSP and drops
+the line again.
+
+The encoder board's direction outputs interrupt the LPC2131 (4.2.1): a direction
+change latches the counters, so that pulses counted before the change are
+added with the old direction ("保证不错记码盘脉冲").
+"""
+
+from math import pi
+
+from robocon.chips.lpc213x import vic
+from robocon.chips.lpc213x.ssp import SSPSR_BSY, SSPSR_RNE
+from robocon.chips.lpc213x.spi import SPIF
+from robocon.mcu_nav.pins import (
+    DATA_READY,
+    DIR_LEFT_PIN,
+    DIR_RIGHT_PIN,
+    ENCODER_SSEL,
+    GYRO_SSEL,
+    MAIN_READY,
+    MAIN_SSEL,
+)
+from robocon.protocols import gyro_frame, nav_frame
+
+PCLK_HZ = 44_236_800  # 11.0592 MHz crystal x 4 (3.5.2)
+LOOP_PERIOD_S = 0.005  # 4.2.1: "5ms 一次循环"
+T0_MR0 = round(PCLK_HZ * LOOP_PERIOD_S) - 1  # reset on MR0: period (MR0+1)/PCLK
+SSP_CPSR = 8  # 44.2368 MHz / 8 = 5.5296 MHz (3.5.2)
+SPI0_SPCCR = 8
+
+ENCODER_LINES = 200  # OMRON 200-line encoders (3.5.4)
+MEASURING_WHEEL_DIAMETER_MM = 50.0  # the firmware's calibration of the measuring wheels (assumed)
+MM_PER_COUNT = pi * MEASURING_WHEEL_DIAMETER_MM / ENCODER_LINES
+ENCODER_LATCH = 0x01  # encoder board command: latch both counters (chips/encoder_board.py)
+
+
+class NavFirmware:
+    def __init__(self, chip):
+        self.r = chip.regs
+        self.angle = 0  # 0.001 deg, as read from the gyro board
+        self.counts = [0, 0]  # signed counts since start, left and right
+        self.direction = [1, 1]  # last direction seen on each wheel's line
+        self.loops = 0
+        self.gyro_errors = 0
+
+    # -- set-up ---------------------------------------------------------------
+    def InitPorts(self):
+        r = self.r
+        r.IO0DIR = DATA_READY | GYRO_SSEL | MAIN_SSEL | ENCODER_SSEL
+        r.IO0SET = GYRO_SSEL | MAIN_SSEL | ENCODER_SSEL  # slaves deselected (active low)
+        r.IO0CLR = DATA_READY
+
+    def InitSsp(self):
+        """SSP master, 16-bit frames, CPOL = 0, CPHA = 0 (3.5.2: first-edge sampling)."""
+        r = self.r
+        r.SSPCR0 = 0x0F  # DSS = 16 bit, FRF = SPI, SCR = 0
+        r.SSPCPSR = SSP_CPSR
+        r.SSPCR1 = 0x02  # SSE, master
+
+    def InitSpi0(self):
+        r = self.r
+        r.S0SPCCR = SPI0_SPCCR
+        r.S0SPCR = 0x20  # MSTR, CPHA = 0, CPOL = 0, MSB first, 8 bits
+
+    def InitTimer0(self):
+        r = self.r
+        r.T0PR = 0
+        r.T0MR0 = T0_MR0
+        r.T0MCR = 0x02  # reset on MR0; the flag is polled, no interrupt
+        r.T0TCR = 0x02
+        r.T0TCR = 0x01
+
+    def InitEint(self):
+        """EINT1/EINT2 on the direction lines, both edges seen as a change (4.2.1)."""
+        r = self.r
+        r.PINSEL0 = r.PINSEL0 | (2 << 28) | (2 << 30)  # P0.14 = EINT1, P0.15 = EINT2
+        r.EXTMODE = 0x06  # edge sensitive
+        r.EXTPOLAR = self._polarity()
+        r.VICVectAddr0 = self.DirectionIrq
+        r.VICVectCntl0 = 0x20 | vic.EINT1
+        r.VICVectAddr1 = self.DirectionIrq
+        r.VICVectCntl1 = 0x20 | vic.EINT2
+        r.EXTINT = 0x06
+        r.VICIntEnable = (1 << vic.EINT1) | (1 << vic.EINT2)
+
+    def _polarity(self) -> int:
+        """Arm each direction line for the edge away from its present level."""
+        r = self.r
+        left = 0 if r.IO0PIN & DIR_LEFT_PIN else 1
+        right = 0 if r.IO0PIN & DIR_RIGHT_PIN else 1
+        return (left << 1) | (right << 2)
+
+    # -- the loop of Fig. 4.1 -------------------------------------------------
+    def main(self):
+        r = self.r
+        self.InitPorts()
+        self.InitSsp()
+        self.InitSpi0()
+        self.InitEint()
+        self.direction = [1 if r.IO0PIN & DIR_LEFT_PIN else 0, 1 if r.IO0PIN & DIR_RIGHT_PIN else 0]
+        yield lambda: r.IO0PIN & MAIN_READY
+        self.InitTimer0()
+        while True:
+            yield lambda: r.T0IR & 0x01
+            r.T0IR = 0x01
+            yield from self.ReadGyro()
+            yield from self.ReadEncoders()
+            r.IO0SET = DATA_READY
+            yield from self.SendToMain()
+            r.IO0CLR = DATA_READY
+            self.loops += 1
+
+    def SspExchange(self, ssel: int, words):
+        """Select a slave, clock ``words`` out and return what came back."""
+        r = self.r
+        r.IO0CLR = ssel
+        for w in words:
+            r.SSPDR = w
+        yield lambda: not r.SSPSR & SSPSR_BSY
+        got = []
+        while r.SSPSR & SSPSR_RNE:
+            got.append(r.SSPDR)
+        r.IO0SET = ssel
+        return got
+
+    def ReadGyro(self):
+        words = yield from self.SspExchange(GYRO_SSEL, [0] * gyro_frame.WORDS)
+        angle = gyro_frame.decode(words)
+        if angle is None:
+            self.gyro_errors += 1  # keep the last good angle; the next 5 ms brings a new one
+        else:
+            self.angle = angle
+
+    def Spi0Transfer(self, value: int):
+        r = self.r
+        r.S0SPDR = value
+        yield lambda: r.S0SPSR & SPIF
+        _ = r.S0SPSR  # 3.5.2: read SPSR first, then the data register, to clear SPIF
+        return r.S0SPDR
+
+    def LatchEncoders(self):
+        """Latch the encoder board's counters and return (left, right) pulses since the last latch."""
+        r = self.r
+        r.IO0CLR = ENCODER_SSEL
+        yield from self.Spi0Transfer(ENCODER_LATCH)
+        raw = []
+        for _ in range(4):
+            raw.append((yield from self.Spi0Transfer(0)))
+        r.IO0SET = ENCODER_SSEL
+        return (raw[0] << 8) | raw[1], (raw[2] << 8) | raw[3]
+
+    def ReadEncoders(self):
+        left, right = yield from self.LatchEncoders()
+        self._accumulate(left, right)
+
+    def _accumulate(self, left: int, right: int) -> None:
+        self.counts[0] += left if self.direction[0] else -left
+        self.counts[1] += right if self.direction[1] else -right
+
+    def DirectionIrq(self):
+        """EINT1/EINT2: a wheel changed direction; count its pulses with the old direction first."""
+        r = self.r
+        left, right = yield from self.LatchEncoders()
+        self._accumulate(left, right)
+        self.direction = [1 if r.IO0PIN & DIR_LEFT_PIN else 0, 1 if r.IO0PIN & DIR_RIGHT_PIN else 0]
+        r.EXTPOLAR = self._polarity()
+        r.EXTINT = 0x06
+        r.VICVectAddr = 0
+
+    def SendToMain(self):
+        frame = nav_frame.encode(self.angle, *self.mileage())
+        yield from self.SspExchange(MAIN_SSEL, frame)
+
+    def mileage(self) -> tuple[int, int]:
+        """Mileage of each measuring wheel in the frame's 0.01 mm units."""
+        scale = MM_PER_COUNT / nav_frame.MILEAGE_UNIT_MM
+        return round(self.counts[0] * scale), round(self.counts[1] * scale)
+
+    def report(self) -> dict:
+        return {"angle": self.angle, "counts": list(self.counts), "loops": self.loops,
+                "gyro_errors": self.gyro_errors}

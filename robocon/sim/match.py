@@ -1,0 +1,214 @@
+"""Run a match: build the world, the boards and the links, run the hub, write the results.
+
+`run_match` is what `robocon match` calls and what tests and campaigns call in
+process. It writes ``capture.rbcap`` and ``summary.json`` into the output folder
+and returns the summary. A board failure stops the match with a ``BoardFault``
+after the capture (up to that point) and the summary have been written.
+"""
+
+import hashlib
+import importlib
+import json
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from robocon.bus.capture import CaptureWriter
+from robocon.bus.faults import parse_faults
+from robocon.bus.link import make_link
+from robocon.sim import wiring as wiring_mod
+from robocon.sim.devices import DeviceHost
+from robocon.sim.host import BoardHost
+from robocon.sim.hub import Hub
+from robocon.sim.nodes import DEFAULT_WATCHDOG_S, BoardFault, LocalNode, Watchdog, start_remote
+from robocon.units import S, US
+
+MODES = ("multiprocess", "inprocess")
+QUANTUM_RANGE_US = (50, 5000)
+
+
+class ConfigError(ValueError):
+    pass
+
+
+@dataclass
+class MatchConfig:
+    seed: int = 0
+    duration_s: float = 10.0
+    mode: str = "multiprocess"
+    quantum_us: int = 1000
+    faults: list = field(default_factory=list)
+    out: str = "out"
+    wiring: str | None = None
+    world: dict = field(default_factory=dict)
+    watchdog_s: float = DEFAULT_WATCHDOG_S
+
+    def check(self) -> None:
+        if self.mode not in MODES:
+            raise ConfigError(f"--mode: {self.mode!r} is not one of {', '.join(MODES)}")
+        lo, hi = QUANTUM_RANGE_US
+        if not lo <= self.quantum_us <= hi:
+            raise ConfigError(f"--quantum-us: {self.quantum_us} is outside {lo}..{hi}")
+        if not 0 < self.duration_s <= 3600:
+            raise ConfigError(f"--duration: {self.duration_s:g} s is outside (0, 3600]")
+        if self.watchdog_s <= 0:
+            raise ConfigError(f"--watchdog: {self.watchdog_s:g} s must be positive")
+
+    def simulated(self) -> dict:
+        """The part of the configuration that decides what the match computes.
+
+        Mode, output folder and watchdog are left out: they must not change a
+        single byte of the capture.
+        """
+        return {
+            "seed": self.seed,
+            "duration_s": self.duration_s,
+            "quantum_us": self.quantum_us,
+            "faults": list(self.faults),
+            "world": self.world,
+        }
+
+
+def firmware_fingerprint(spec: str) -> str:
+    """sha256 of every source file of the firmware's package (and the protocols it speaks)."""
+    module = importlib.import_module(spec.partition(":")[0])
+    digest = hashlib.sha256()
+    folders = [Path(module.__file__).parent, Path(importlib.import_module("robocon.protocols").__file__).parent]
+    for folder in folders:
+        for path in sorted(folder.glob("*.py")):
+            digest.update(path.name.encode())
+            digest.update(path.read_bytes())
+    return digest.hexdigest()
+
+
+def _world(cfg: MatchConfig):
+    from robocon.field.world import World
+
+    return World(cfg.world, seed=cfg.seed)
+
+
+class Match:
+    """One match's parts, built from a configuration; `run()` runs it to the end."""
+
+    def __init__(self, cfg: MatchConfig, capture_path: Path, board_override=None):
+        cfg.check()
+        self.cfg = cfg
+        self.wiring = wiring_mod.load(cfg.wiring)
+        try:
+            faults = parse_faults(cfg.faults, [l["name"] for l in self.wiring["links"]], list(self.wiring["boards"]))
+        except ValueError as exc:
+            raise ConfigError(f"--fault: {exc}") from None
+        self.world = _world(cfg)
+        self.quantum = cfg.quantum_us * US
+        self.links = [make_link(spec, faults, cfg.seed) for spec in self.wiring["links"]]
+        header = {
+            "seed": cfg.seed,
+            "config": cfg.simulated(),
+            "wiring": self.wiring,
+            "firmware": {b: firmware_fingerprint(s["firmware"]) for b, s in self.wiring["boards"].items()},
+            "quantum_ns": self.quantum,
+            "links": [l["name"] for l in self.wiring["links"]] + ["world"],
+            "nodes": wiring_mod.node_names(self.wiring) + ["world"],
+            "sensors": ["gyro_ain", "encoders", "fibre"],
+        }
+        self.capture = CaptureWriter(capture_path, header)
+        self.watchdog = None
+        self.boards = []
+        self._board_override = board_override
+
+    def start(self) -> None:
+        cfg = self.cfg
+        devices = [
+            DeviceHost(name, spec, self.wiring, self.world) for name, spec in self.wiring["devices"].items()
+        ]
+        if cfg.mode == "inprocess":
+            self.watchdog = Watchdog(cfg.watchdog_s)
+            self.watchdog.start()
+        for name in self.wiring["boards"]:
+            make = self._maker(name)
+            if cfg.mode == "inprocess":
+                self.boards.append(LocalNode(name, make(), self.watchdog))
+            else:
+                self.boards.append(start_remote(name, make, cfg.watchdog_s, self.boards))
+        for node in self.boards:
+            if node.remote:
+                node.wait_ready()
+        self.hub = Hub(self.boards, devices, self.links, self.world, self.capture, self.quantum)
+
+    def _maker(self, name: str):
+        wiring, seed = self.wiring, self.cfg.seed
+        if self._board_override is not None and name in self._board_override:
+            return self._board_override[name]
+        rom = {"start_pose": self.world.true_pose()}  # the team puts the robot on its start mark
+        return lambda: BoardHost(name, wiring, seed, rom)
+
+    def close(self) -> None:
+        if self.watchdog is not None:
+            self.watchdog.stop()
+        for node in self.boards:
+            node.close()
+        self.capture.close()
+
+
+def run_match(cfg: MatchConfig, progress=None) -> dict:
+    """Run a whole match; returns the summary (also written to ``<out>/summary.json``)."""
+    out = Path(cfg.out)
+    out.mkdir(parents=True, exist_ok=True)
+    capture_path = out / "capture.rbcap"
+    wall_start = time.perf_counter()
+    match = Match(cfg, capture_path)
+    fault = None
+    try:
+        match.start()
+        start_pose = match.world.true_pose()
+        wall_loop = time.perf_counter()
+        duration_ns = round(cfg.duration_s * S / match.quantum) * match.quantum
+        try:
+            match.hub.run(duration_ns, progress)
+        except BoardFault as exc:
+            fault = exc
+        wall_end = time.perf_counter()
+        estimated = _estimated_pose(match) if fault is None else None
+    finally:
+        match.close()
+    virtual_s = match.hub.now / S
+    loop_s = wall_end - wall_loop
+    summary = {
+        "seed": cfg.seed,
+        "duration_s": virtual_s,
+        "mode": cfg.mode,
+        "quantum_us": cfg.quantum_us,
+        "wall_s": round(wall_end - wall_start, 3),
+        "startup_s": round(wall_loop - wall_start, 3),
+        "realtime_factor": round(virtual_s / loop_s, 2) if loop_s > 0 else None,
+        "start_pose_true": _rounded(start_pose),
+        "final_pose_true": _rounded(match.world.true_pose()),
+        "final_pose_estimated": _rounded(estimated) if estimated else None,
+        "records": match.hub.records_written,
+        "capture_sha256": _sha256(capture_path),
+    }
+    if fault is not None:
+        summary["error"] = {"board": fault.board, "t_ns": fault.t_ns, "cause": fault.cause}
+    (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
+    if fault is not None:
+        if fault.log:
+            (out / "fault.log").write_text(fault.log)
+        raise fault
+    return summary
+
+
+def _estimated_pose(match: Match):
+    for node in match.boards:
+        if node.name == "main":
+            pose = node.report().get("pose")
+            return tuple(pose) if pose else None
+    return None
+
+
+def _rounded(pose):
+    return [round(float(v), 3) for v in pose]
+
+
+def _sha256(path: Path) -> str:
+    return hashlib.sha256(path.read_bytes()).hexdigest()
+
