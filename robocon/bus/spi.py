@@ -1,0 +1,227 @@
+"""SPI/SSP: the master-side endpoint (in the master board's process) and the hub-side link.
+
+The nav board's SSP is master of the gyro board and the main board (DESIGN.md
+"Wiring": 5.5296 MHz, mode 0); SSEL lines are nav GPIOs, active low.
+
+Rules of a frame (``SpiMasterEndpoint.transfer``):
+
+- Selected slaves are those whose SSEL reads 0 at the frame's start.
+- A selected slave answers with what its shift register / TX FIFO holds then: a
+  local device's ``exchange`` result, or a remote slave's oldest loaded word (the
+  proxy's FIFO, fed by the slave's ``load`` announcements). An empty FIFO sends
+  the last word that slave shifted out (0 before any) and flags ``STALE``.
+- No slave selected: MISO floats; it reads as all ones (the line's pull-up).
+- Two or more selected: MISO is the wired-AND of their words, ``COLLISION``.
+- Mode mismatch (mode = CPOL<<1|CPHA). In terms of the master's 2n clock edges, a
+  party with CPHA=0 samples on the odd edges and changes data on the even ones
+  (its first bit is out before edge 1); CPHA=1 changes on the odd edges and
+  samples on the even ones. A slave whose CPOL differs from the master's sees the
+  edges' roles swapped, so its effective phase is CPHA_s ^ CPOL_s ^ CPOL_m (modes
+  0 and 3 agree, as do 1 and 2). When the effective phases differ, one party
+  samples on the edge where the other changes its data; data change lags the
+  clock edge (hold time), so the sampler gets the *previous* bit: that direction's
+  word arrives shifted right by one bit, its MSB being the line's level before the
+  frame (the last bit the driver sent in its previous frame, 0 at first). Which
+  direction: master CPHA=0 -> the master's MISO is shifted; master CPHA=1 -> the
+  slave's MOSI is shifted. The other direction is intact. (``sampled_word``.)
+- A slave that has not announced its format is taken to match the master; a slave
+  with another word length sees the frame in the master's length (words masked).
+
+The endpoint emits one frame record ``Record(now, SPI, link, master, flags, (mosi,
+miso_as_master_got, slaves, bits, mode))`` where ``slaves`` is the selected slave
+names joined by "+" ("" for none). The frame lasts ``bits`` periods of the
+wiring's ``hz`` (the record does not carry the rate).
+
+Faults: hub side (``SpiLink``) ``ber`` flips MOSI bits as a remote slave gets them,
+``drop`` loses a frame for a remote slave (its FIFO is not popped); master side
+(the endpoint's injector, stream 1) ``ber`` flips MISO bits, ``stuck`` holds MISO
+at all zeros/ones; both annotate as described in ``bus/faults.py``.
+"""
+
+from collections import deque
+
+from robocon.bus.link import Delivery, Link, parse_end
+from robocon.bus.records import (
+    CFG,
+    COLLISION,
+    DROPPED,
+    INJECTED,
+    LOAD,
+    SPI,
+    STALE,
+    WIRE,
+    Record,
+)
+from robocon.units import S
+
+MASTER_SHIFTED = 1  # the master's MISO arrives one bit late
+SLAVE_SHIFTED = 2  # the slave's MOSI arrives one bit late
+
+
+def mismatch(master_mode: int, slave_mode: int) -> int:
+    """0 when the modes sample compatibly, else which side's input is shifted."""
+    cpol_m, cpha_m = master_mode >> 1, master_mode & 1
+    phase_s = (slave_mode & 1) ^ (slave_mode >> 1) ^ cpol_m
+    if phase_s == cpha_m:
+        return 0
+    return MASTER_SHIFTED if cpha_m == 0 else SLAVE_SHIFTED
+
+
+def sampled_word(word: int, bits: int, shifted: bool, prev_bit: int) -> int:
+    """What a sampler gets of ``word`` (MSB first); ``shifted``: one bit late."""
+    mask = (1 << bits) - 1
+    if not shifted:
+        return word & mask
+    return ((prev_bit & 1) << (bits - 1)) | ((word & mask) >> 1)
+
+
+class _Slave:
+    __slots__ = ("name", "device", "fifo", "mode", "last")
+
+    def __init__(self, name: str, device):
+        self.name = name
+        self.device = device  # None for a remote slave's proxy
+        self.fifo: deque[int] = deque()
+        self.mode = getattr(device, "spi_mode", None)  # None: matches the master
+        self.last = 0  # last word shifted out on MISO
+
+
+class SpiMasterEndpoint:
+    """The SPI bus as the master chip sees it; called synchronously at each frame start.
+
+    ``emit(rec)`` records the frame, ``ssel_level(slave) -> 0/1`` reads a slave's
+    select line (active low), ``now() -> int`` gives the master's virtual time.
+    A local device has ``select(level)``, ``exchange(mosi, bits, mode) -> miso``
+    and optionally ``spi_mode`` (its own CPOL<<1|CPHA; absent: matches the master).
+    """
+
+    def __init__(self, link_name: str, master_node: str, *, emit, ssel_level, now, injector=None):
+        self.link = link_name
+        self.master = master_node
+        self._emit = emit
+        self._ssel = ssel_level
+        self._now = now
+        self._inj = injector
+        self._slaves: dict[str, _Slave] = {}
+        self._last_mosi_bit = 0
+
+    def add_local_slave(self, name: str, device) -> None:
+        self._add(name, _Slave(name, device))
+
+    def add_remote_slave(self, name: str) -> None:
+        self._add(name, _Slave(name, None))
+
+    def _add(self, name: str, slave: _Slave) -> None:
+        if name in self._slaves:
+            raise ValueError(f"spi link {self.link!r}: slave {name!r} added twice")
+        self._slaves[name] = slave
+
+    def on_remote(self, name: str, payload: tuple) -> None:
+        """A remote slave's announcement delivered by the hub: ("load", w) or ("cfg", bits, mode)."""
+        slave = self._slaves[name]
+        if payload[0] == "load":
+            slave.fifo.append(payload[1])
+        else:
+            slave.mode = payload[2]
+
+    def ssel_changed(self, name: str, level: int) -> None:
+        """The host reports an SSEL pin change; a local device sees its chip select."""
+        device = self._slaves[name].device
+        if device is not None:
+            device.select(level)
+
+    def transfer(self, mosi: int, bits: int, mode: int, hz: int) -> int:
+        mask = (1 << bits) - 1
+        mosi &= mask
+        flags = 0
+        miso = mask  # floating MISO reads as ones
+        selected = [s for s in self._slaves.values() if not self._ssel(s.name)]
+        for s in selected:
+            late = mismatch(mode, mode if s.mode is None else s.mode)
+            if s.device is not None:
+                word = s.device.exchange(
+                    sampled_word(mosi, bits, late == SLAVE_SHIFTED, self._last_mosi_bit), bits, mode
+                )
+            elif s.fifo:
+                word = s.fifo.popleft()
+            else:
+                word = s.last
+                flags |= STALE
+            word &= mask
+            miso &= sampled_word(word, bits, late == MASTER_SHIFTED, s.last)
+            s.last = word
+        if len(selected) > 1:
+            flags |= COLLISION
+        self._last_mosi_bit = mosi & 1
+        inj = self._inj
+        if inj is not None:
+            if inj.stuck is not None:
+                miso = mask if inj.stuck else 0
+                flags |= INJECTED
+            elif inj.active:
+                flip = inj.flip_mask(bits)
+                if flip:
+                    miso ^= flip
+                    flags |= INJECTED
+        names = "+".join(s.name for s in selected)
+        self._emit(Record(self._now(), SPI, self.link, self.master, flags,
+                          (mosi, miso, names, bits, mode)))
+        return miso
+
+
+class SpiLink(Link):
+    """The hub side: frames to remote slaves, slaves' loads and formats to the master."""
+
+    kind = "spi"
+
+    def __init__(self, spec: dict, injector):
+        super().__init__(spec, injector)
+        self.master, _ = parse_end(spec["master"])
+        self._period = S / spec["hz"]
+        self._ends: dict[str, tuple[str, str]] = {}  # remote slave name -> (node, port)
+        self._by_node: dict[str, str] = {}
+        self._modes: dict[str, int] = {}
+        for sl in spec["slaves"]:
+            node, port = parse_end(sl["end"])
+            if node != self.master:  # a slave on the master's board is answered locally
+                self._ends[sl["name"]] = (node, port)
+                self._by_node[node] = sl["name"]
+        self._last_mosi_bit = 0
+
+    def feed(self, rec: Record) -> None:
+        if rec.kind == WIRE:
+            return  # SSEL edges: the endpoint reads the pins itself
+        if rec.flags & (LOAD | CFG):
+            mosi, miso, slave, bits, mode = rec.payload
+            slave = slave or self._by_node[rec.src]
+            port = f"{self.name}.{slave}"
+            if rec.flags & LOAD:
+                self._out.append(Delivery(rec.t_ns, self.master, port, ("load", miso)))
+            else:
+                self._modes[slave] = mode
+                self._out.append(Delivery(rec.t_ns, self.master, port, ("cfg", bits, mode)))
+            return
+        mosi, _, names, bits, mode = rec.payload
+        end_t = rec.t_ns + round(bits * self._period)
+        flags = rec.flags & (COLLISION | STALE)
+        inj = self.injector
+        for name in names.split("+") if names else ():
+            end = self._ends.get(name)
+            if end is None:
+                continue
+            late = mismatch(mode, self._modes.get(name, mode))
+            got = sampled_word(mosi, bits, late == SLAVE_SHIFTED, self._last_mosi_bit)
+            f = flags
+            if inj.active:
+                if inj.dropped():
+                    self._notes.append(Record(rec.t_ns, SPI, self.name, end[0], INJECTED | DROPPED,
+                                              rec.payload))
+                    continue
+                flip = inj.flip_mask(bits)
+                if flip:
+                    got ^= flip
+                    f |= INJECTED
+                    self._notes.append(Record(rec.t_ns, SPI, self.name, end[0], INJECTED,
+                                              (got,) + rec.payload[1:]))
+            self._out.append(Delivery(end_t, end[0], end[1], ("frame", got, f)))
+        self._last_mosi_bit = mosi & 1

@@ -1,0 +1,34 @@
+"""A plain wire (a GPIO output to GPIO inputs, e.g. the nav board's data-ready line).
+
+``{"name": "data_ready", "kind": "wire", "from": "nav:P0.21", "to": ["main:P0.16"]}``:
+every level change of the driving pin reaches every listener at the same time.
+Faults: ``drop`` loses an edge (for every listener; annotated INJECTED|DROPPED,
+``src = "bus"``); ``stuck`` holds the line at its level: the listeners get that
+level at time 0 and no edge after. ``ber`` does not apply to a wire.
+"""
+
+from robocon.bus.link import Delivery, Link, parse_end
+from robocon.bus.records import DROPPED, INJECTED, WIRE, Record
+
+
+class WireLink(Link):
+    kind = "wire"
+
+    def __init__(self, spec: dict, injector):
+        super().__init__(spec, injector)
+        if injector.ber > 0.0:
+            raise ValueError(f"fault spec {injector.spec!r}: ber does not apply to wire link "
+                             f"{self.name!r} (use drop or stuck)")
+        self.driver = parse_end(spec["from"])[0]
+        self._to = [parse_end(e) for e in spec["to"]]
+        if injector.stuck is not None:
+            self._out = [Delivery(0, node, port, injector.stuck) for node, port in self._to]
+
+    def feed(self, rec: Record) -> None:
+        inj = self.injector
+        if inj.stuck is not None or (inj.active and inj.dropped()):
+            self._notes.append(Record(rec.t_ns, WIRE, self.name, "bus", INJECTED | DROPPED,
+                                      rec.payload))
+            return
+        t, level = rec.t_ns, rec.payload[0]
+        self._out.extend(Delivery(t, node, port, level) for node, port in self._to)
