@@ -22,6 +22,7 @@ from math import atan2, cos, degrees, pi, sin
 
 import pymunk
 
+from robocon.field.camera import CAMERA_DEFAULTS, Camera
 from robocon.field.chassis import Chassis
 from robocon.field.config import WORLD_DEFAULTS, merge
 from robocon.field.encoders import MeasuringWheel
@@ -79,8 +80,11 @@ class World:
         self._pre_step = []  # callables(t0_ns, dt) run before each physics step (other robots)
         #: block name -> [x, y, holder or None]; carried blocks ride at the holder's gripper
         self.blocks = {b.name: [b.center[0], b.center[1], None] for b in self.field.blocks}
+        self._block_home = {b.name: b.center for b in self.field.blocks}
+        self._block_size = {b.name: b.size for b in self.field.blocks}
         self.block_log: list[dict] = []  # take / place events for the referee
         self.others = add_other_robots(self, cfg["others"])
+        self._camera = None  # built on the first frame (the texture costs ~50 ms)
 
     # -- commands ---------------------------------------------------------------
     def _command(self, side: str, t_ns: int, mode: str, value: float) -> None:
@@ -216,6 +220,32 @@ class World:
         for st in self.blocks.values():
             if st[2] is not None:
                 st[0], st[1] = self.gripper_point(st[2])
+
+    @property
+    def camera(self) -> Camera:
+        if self._camera is None:
+            self._camera = Camera(self.field, merge(CAMERA_DEFAULTS, self.config["camera"]), self.seed)
+        return self._camera
+
+    def render_camera(self, t_ns: int):
+        """The webcam's BGR frame (240, 320, 3) of the world as it is now, at time t_ns
+        (t_ns sets the lighting and noise; the scene is the last physics step's)."""
+        self.carried_positions()
+        others = [(o.body.position.x, o.body.position.y, o.body.angle, o.size[0], o.size[1], o.colour) for o in self.others.values()]
+        tops = {o.name: o.height for o in self.field.obstacles}
+        colours = {b.name: b.colour for b in self.field.blocks}
+        home = {b.name: b.on for b in self.field.blocks}
+        blocks = []
+        for name, (x, y, holder) in self.blocks.items():
+            z0 = 150.0 if holder is not None else tops.get(home[name], 0.0) if self._at_home(name) else 0.0
+            blocks.append((x, y, z0, self._block_size[name], colours[name]))
+        b = self.robot.body
+        return self.camera.render(t_ns, (b.position.x, b.position.y, b.angle), others, blocks)
+
+    def _at_home(self, name: str) -> bool:
+        st = self.blocks[name]
+        hx, hy = self._block_home[name]
+        return st[2] is None and abs(st[0] - hx) < 1.0 and abs(st[1] - hy) < 1.0
 
     # -- observation ------------------------------------------------------------
     def take_samples(self) -> list:
