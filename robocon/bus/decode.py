@@ -11,14 +11,30 @@ or words go to which parser, as each receiving node's C would see them:
   slave. Per (link, slave) the last words of each direction are kept and a
   frame is named when they decode; the window then starts afresh.
 
-Configuration records, slave loads and characters a fault injector dropped do
-not reach a receiver's parser, so they are not decoded.
+Only what a node drove is decoded (``line_activity``): not configuration records
+or slave loads, and not the links' annotations (what a receiver got, an RS-485
+collision, a dropped character), which repeat a character already captured.
 """
 
-from robocon.bus.records import CFG, DROPPED, LOAD, RS485, SPI, UART, Record
+from robocon.bus.records import (
+    CFG, COLLISION, DROPPED, FRAMING, INJECTED, LOAD, PARITY, RS485, SPI, TRUNCATED, UART, UNDRIVEN, Record,
+)
 from robocon.protocols import gyro_frame, nav_frame, rs485, vision
 
-_NOT_TRAFFIC = CFG | LOAD | DROPPED
+#: src of the annotations a link model adds (bus/rs485.py, bus/wire.py).
+LINK_SRC = "bus"
+# Flags only link annotations carry on a character or wire edge; an SPI frame
+# record carries STALE/COLLISION itself, as the bus endpoint emits it.
+_NOTE_FLAGS = FRAMING | PARITY | INJECTED | DROPPED | COLLISION | UNDRIVEN | TRUNCATED
+
+
+def line_activity(rec: Record) -> bool:
+    """True for a record of what a node drove on the line (not a cfg, load or link annotation)."""
+    if rec.flags & (CFG | LOAD):
+        return False
+    if rec.kind == SPI:
+        return True
+    return rec.src != LINK_SRC and not rec.flags & _NOTE_FLAGS
 
 
 class FrameDecoder:
@@ -31,7 +47,7 @@ class FrameDecoder:
         self._miso: dict[tuple[str, str], list[int]] = {}
 
     def feed(self, rec: Record) -> list[dict]:
-        if rec.flags & _NOT_TRAFFIC:
+        if not line_activity(rec):
             return []
         kind = rec.kind
         if kind == RS485:

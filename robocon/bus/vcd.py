@@ -14,7 +14,8 @@ VCD reader ignores scopes and stops at the first multi-bit value):
 Characters are expanded with serial_line.frame_bits at their record's baud
 from the record's time; SPI frames are clocked at the link's ``hz`` from the
 wiring in the header, bits MSB first placed per CPOL/CPHA. Configuration and
-slave-load records are not line activity and are skipped.
+slave-load records and the links' annotations are not line activity
+(decode.line_activity) and are skipped.
 
 VCD time = capture time + LEAD_NS, so that no frame starts at time 0 (sigrok
 drops one that does); the timescale is 10 ns, from which sigrok derives a
@@ -30,7 +31,8 @@ from heapq import heappop, heappush
 from vcd import VCDWriter
 
 from robocon.bus.capture import CaptureReader
-from robocon.bus.records import CFG, LOAD, RS485, SPI, UART, WIRE
+from robocon.bus.decode import line_activity
+from robocon.bus.records import RS485, SPI, UART, WIRE
 from robocon.bus.serial_line import frame_bits
 from robocon.units import MS, S, US
 
@@ -42,8 +44,6 @@ TAIL_NS = 100 * US
 #: SSP clock of the nav bus (DESIGN.md wiring) when the header's wiring gives none.
 DEFAULT_SPI_HZ = 5_529_600
 SCOPE = "robocon"
-
-_NOT_LINE = CFG | LOAD
 
 
 def _flat(name: str) -> str:
@@ -71,7 +71,7 @@ class _Signals:
 
     def scan(self, rec) -> None:
         t, kind, link, src, flags, p = rec
-        if flags & _NOT_LINE:
+        if not line_activity(rec):
             return
         if kind == UART or kind == RS485:
             self.add(f"{link}_{src}_tx", 1)
@@ -148,7 +148,7 @@ class _Edges:
     def run(self, records) -> None:
         for rec in records:
             t, kind, link, src, flags, p = rec
-            if flags & _NOT_LINE or kind > WIRE:
+            if kind > WIRE or not line_activity(rec):
                 continue
             t0 = t + LEAD_NS
             tick = round(t0 / TIMESCALE_NS)

@@ -31,7 +31,9 @@ def traffic():
         recs.append(Record(t, RS485, "rs485", "main", 0, (b, 115200, 3)))
     for b in rs485.encode(rs485.REPLY | rs485.ADDR_MECH, rs485.CMD_STATUS, b"\x01"):
         t += 86_806
-        recs.append(Record(t, RS485, "rs485", "mech", COLLISION, (b, 115200, 3)))
+        recs.append(Record(t, RS485, "rs485", "mech", 0, (b, 115200, 3)))
+    # a link annotation repeats a character; it is listed but never decoded again
+    recs.append(Record(t, RS485, "rs485", "bus", COLLISION, (b, 115200, 3)))
     packet = vision.encode(vision.TYPE_RESULT, vision.result_payload((350, -20), 2, [(500, 0), (750, -250)]))
     for b in packet:
         t += 86_806
@@ -89,7 +91,9 @@ def test_json_fields_per_kind_and_decoded_on_completing_record(cap):
     byte = next(o for o in objs if o["kind"] == "rs485")
     assert byte["data"] == "55" and byte["baud"] == 115200 and byte["lcr"] == "8N1"
     reply = next(o for o in objs if o["kind"] == "rs485" and "decoded" in o and o["src"] == "mech")
-    assert reply["flags"] == ["collision"]
+    assert reply["flags"] == []
+    note = next(o for o in objs if o["src"] == "bus")
+    assert note["flags"] == ["collision"] and "decoded" not in note
     assert reply["decoded"][0]["reply"] is True and reply["decoded"][0]["node"] == "mech"
     result = next(o["decoded"][0] for o in objs if "decoded" in o and o["decoded"][0]["protocol"] == "vision")
     assert result["block"] == [350, -20] and result["obstacles"] == [[500, 0], [750, -250]]
