@@ -1,0 +1,79 @@
+"""The referee: match clock, scoring of blocks taken and placed, retries, timeline.
+
+Scoring (thesis 2.1.3, 7.2.1): the yellow butter block 12 points, white blocks on
+the central pillars 6; the other blocks carry the points the field file gives
+them (assumed). A block scores for a side when a robot of that side takes it from
+its place; putting it down in one of the side's basket zones scores
+``place_points`` more (assumed 0: the thesis scores the taking). A retry
+(6.4.1) is an event the operator's side reports with ``retry()``. The match lasts
+``duration_s`` (3 minutes, assumed: the gyro's drift spec is quoted over 3 minutes).
+"""
+
+from robocon.units import S
+
+REFEREE_DEFAULTS = {
+    "duration_s": 180.0,
+    "place_points": 0,
+}
+
+
+class Referee:
+    def __init__(self, field, config: dict | None = None):
+        cfg = dict(REFEREE_DEFAULTS)
+        for k, v in (config or {}).items():
+            if k not in cfg:
+                raise KeyError(f"unknown referee config key {k!r}")
+            cfg[k] = v
+        self.field = field
+        self.config = cfg
+        self.end_ns = int(cfg["duration_s"] * S)
+        self._events: list[dict] = []
+        self._score = {"own": 0, "rival": 0}
+        self._seen = 0  # world.block_log entries already judged
+        self._scored: set[str] = set()
+        self._ended = False
+        self._points = {b.name: b.points for b in field.blocks}
+
+    def side_of(self, world, robot: str) -> str:
+        if robot == "robot":
+            return "own"
+        return world.others[robot].side
+
+    def update(self, t_ns: int, world) -> None:
+        log = world.block_log
+        while self._seen < len(log):
+            e = log[self._seen]
+            self._seen += 1
+            if e["t_ns"] > self.end_ns:
+                continue
+            side = self.side_of(world, e["robot"])
+            pts = 0
+            if e["event"] == "take" and e["block"] not in self._scored:
+                self._scored.add(e["block"])
+                pts = self._points[e["block"]]
+            elif e["event"] == "place":
+                x, y = e["at"]
+                if any(z.kind == "basket" and z.owner == side and z.contains(x, y) for z in self.field.zones):
+                    pts = self.config["place_points"]
+                    e = dict(e, zone=next(z.name for z in self.field.zones if z.kind == "basket" and z.owner == side and z.contains(x, y)))
+            self._score[side] += pts
+            ev = {"t_ns": e["t_ns"], "event": e["event"], "side": side, "robot": e["robot"], "block": e["block"], "points": pts}
+            if "zone" in e:
+                ev["zone"] = e["zone"]
+            self._events.append(ev)
+        if not self._ended and t_ns >= self.end_ns:
+            self._ended = True
+            self._events.append({"t_ns": self.end_ns, "event": "match_end", "score": dict(self._score)})
+
+    def retry(self, t_ns: int, side: str, robot: str = "robot", reason: str = "") -> None:
+        self._events.append({"t_ns": t_ns, "event": "retry", "side": side, "robot": robot, "reason": reason})
+
+    @property
+    def over(self) -> bool:
+        return self._ended
+
+    def events(self) -> list[dict]:
+        return sorted(self._events, key=lambda e: e["t_ns"])
+
+    def score(self) -> dict:
+        return dict(self._score)
