@@ -1,0 +1,162 @@
+"""RS-485 bus: drivers, echo, collisions, cut characters, undriven characters."""
+
+from robocon.bus.link import make_link
+from robocon.bus.records import CFG, COLLISION, RS485, TRUNCATED, UNDRIVEN, WIRE, Record
+from robocon.bus.serial_line import LCR_8N1, LSR_FE, frame_time_ns
+from robocon.units import MS
+
+SPEC = {
+    "name": "rs485",
+    "kind": "rs485",
+    "nodes": [
+        {"end": "main:UART1", "de": "main:P0.10", "re": "not_de"},
+        {"end": "mech:USART0", "de": "mech:PD4", "re": "not_de"},
+        {"end": "motor_left:UART0", "de": "motor_left:P0.0", "re": "always"},
+    ],
+}
+BAUD = 115200
+BIT = 1e9 / BAUD
+STOP = round(9.5 * BIT)  # start bit to stop-bit sample, 8N1
+CHAR = frame_time_ns(BAUD, LCR_8N1)
+
+
+def bus(baud_of=None):
+    lnk = make_link(SPEC, {}, seed=3)
+    for node in ("main", "mech", "motor_left"):
+        baud = (baud_of or {}).get(node, BAUD)
+        lnk.feed(Record(0, RS485, "rs485", node, CFG, (0, baud, LCR_8N1)))
+    return lnk
+
+
+def de(lnk, t, node, level):
+    lnk.feed(Record(t, WIRE, "rs485", node, 0, (level, "de")))
+
+
+def tx(lnk, t, node, value):
+    lnk.feed(Record(t, RS485, "rs485", node, 0, (value, BAUD, LCR_8N1)))
+
+
+def run(lnk, quanta=5):
+    out, notes = [], []
+    for q in range(1, quanta + 1):
+        o, n = lnk.flush(q * MS)
+        out += o
+        notes += n
+    return out, notes
+
+
+def heard(out):
+    return sorted((d.node, d.payload[1], d.payload[2]) for d in out)
+
+
+def test_driven_character_reaches_every_enabled_receiver_but_not_a_not_de_sender():
+    lnk = bus()
+    de(lnk, 500, "main", 1)
+    tx(lnk, 1000, "main", 0x5A)
+    de(lnk, 1000 + CHAR + 100, "main", 0)
+    out, notes = run(lnk)
+    assert heard(out) == [("mech", 0x5A, 0), ("motor_left", 0x5A, 0)]
+    assert all(d.t_ns == 1000 + STOP for d in out)
+    assert {d.port for d in out} == {"USART0", "UART0"}
+    assert notes == []
+
+
+def test_echo_heard_only_with_re_always():
+    lnk = bus()
+    de(lnk, 0, "motor_left", 1)
+    tx(lnk, 1000, "motor_left", 0x77)
+    de(lnk, 1000 + CHAR, "motor_left", 0)
+    de(lnk, 200_000, "main", 1)
+    tx(lnk, 201_000, "main", 0x66)
+    de(lnk, 201_000 + CHAR, "main", 0)
+    out, _ = run(lnk)
+    assert ("motor_left", 0x77, 0) in heard(out)  # its own echo
+    assert ("main", 0x66, 0) not in heard(out)  # DE and /RE tied: deaf while driving
+    assert heard(out).count(("mech", 0x77, 0)) == 1
+
+
+def test_two_drivers_corrupt_both_characters_and_flag_collision():
+    lnk = bus()
+    de(lnk, 0, "main", 1)
+    de(lnk, 0, "mech", 1)
+    tx(lnk, 1000, "main", 0x0F)
+    tx(lnk, 1000, "mech", 0xF0)
+    de(lnk, 1000 + CHAR, "main", 0)
+    de(lnk, 1000 + CHAR, "mech", 0)
+    out, notes = run(lnk)
+    # dominant 0: the receivers get the AND of both characters
+    assert heard(out) == [("motor_left", 0x00, 0)]
+    bus_notes = sorted(n.payload[0] for n in notes if n.src == "bus")
+    assert bus_notes == [0x0F, 0xF0]
+    assert all(n.flags & COLLISION for n in notes)
+    assert any(n.src == "motor_left" and n.payload[0] == 0 for n in notes)
+
+
+def test_dropping_de_before_the_end_truncates_the_character():
+    lnk = bus()
+    de(lnk, 0, "main", 1)
+    tx(lnk, 1000, "main", 0x00)
+    de(lnk, 1000 + round(4.2 * BIT), "main", 0)  # cut after data bit 2
+    out, notes = run(lnk)
+    # start + d0..d2 low, then the fail-safe idle 1: 0b11111000
+    assert heard(out) == [("mech", 0xF8, 0), ("motor_left", 0xF8, 0)]
+    assert any(n.src == "bus" and n.flags & TRUNCATED and n.payload[0] == 0 for n in notes)
+    assert {n.src for n in notes if n.flags & TRUNCATED} == {"bus", "mech", "motor_left"}
+
+
+def test_de_dropped_at_thre_cuts_the_last_byte_to_its_start_bit():
+    lnk = bus()
+    de(lnk, 0, "main", 1)
+    tx(lnk, 1000, "main", 0x00)
+    tx(lnk, 1000 + CHAR, "main", 0x00)
+    # firmware drops DE when THRE says the last byte left the holding register:
+    # the second byte is cut 0.7 bit into its start bit
+    de(lnk, 1000 + CHAR + round(0.7 * BIT), "main", 0)
+    out, notes = run(lnk)
+    mech = [d.payload for d in out if d.node == "mech"]
+    assert mech == [("rx", 0x00, 0), ("rx", 0xFF, 0)]  # only its start bit survived
+    assert [n.payload[0] for n in notes if n.src == "mech" and n.flags & TRUNCATED] == [0xFF]
+
+
+def test_character_sent_with_de_low_is_undriven_and_unheard():
+    lnk = bus()
+    tx(lnk, 1000, "mech", 0x42)
+    out, notes = run(lnk)
+    assert out == []
+    assert [(n.src, n.flags, n.payload[0]) for n in notes] == [("bus", UNDRIVEN, 0x42)]
+
+
+def test_character_on_the_wire_at_the_horizon_is_held_then_delivered_at_its_time():
+    lnk = bus()
+    de(lnk, 0, "main", 1)
+    t0 = MS - 20_000  # ends 66.8 us after the horizon
+    tx(lnk, t0, "main", 0x31)
+    assert lnk.flush(MS) == ([], [])
+    de(lnk, MS + 70_000, "main", 0)
+    out, _ = lnk.flush(2 * MS)
+    assert [(d.node, d.t_ns) for d in sorted(out)] == [
+        ("mech", t0 + STOP), ("motor_left", t0 + STOP)
+    ]
+
+
+def test_receiver_at_another_baud_gets_framing_errors():
+    lnk = bus({"mech": 57600})
+    de(lnk, 0, "main", 1)
+    for i in range(6):
+        tx(lnk, 1000 + i * CHAR, "main", 0x00)
+    de(lnk, 1000 + 6 * CHAR, "main", 0)
+    out, _ = run(lnk)
+    mech = [d.payload for d in out if d.node == "mech"]
+    left = [d.payload for d in out if d.node == "motor_left"]
+    assert mech and any(p[2] & LSR_FE for p in mech)
+    assert len(left) == 6
+
+
+def test_long_clean_traffic_prunes_history():
+    lnk = bus()
+    de(lnk, 0, "main", 1)
+    for i in range(2000):
+        tx(lnk, 1000 + i * CHAR, "main", i & 0xFF)
+    out, _ = run(lnk, quanta=200)
+    assert len(out) == 4000
+    assert len(lnk._chars) < 5 and len(lnk._de_t) < 3
