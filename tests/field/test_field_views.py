@@ -1,0 +1,140 @@
+"""Field file, planning grid, drawing, camera projection, referee and video."""
+
+from math import cos, radians, sin, tan
+from pathlib import Path
+
+import cv2
+import numpy as np
+import pytest
+
+from robocon.field.draw import draw_field, draw_trajectories, render_top_down
+from robocon.field.errors import FieldError
+from robocon.field.grid import build_grid, cell_center, cell_of
+from robocon.field.layout import DEFAULT_FIELD, load_field
+from robocon.field.referee import Referee
+from robocon.field.video import TopDownVideo
+from robocon.field.world import World
+from robocon.units import MS, S
+
+
+def test_grid_is_40_by_34_with_the_strip_blocked_and_the_passage_open():
+    f = load_field()
+    g = build_grid(f)
+    assert g.shape == (40, 34)
+    assert g[0].all() and g[-1].all() and g[:, 0].all() and g[:, -1].all()
+    ix, iy = cell_of(f, 4000.0, 100.0)
+    assert g[iy, ix] == 1  # the strip
+    ix, iy = cell_of(f, 250.0, 10.0)
+    assert g[iy, ix] == 0  # the narrow passage beside it
+    ix, iy = cell_of(f, 2000.0, -2000.0)
+    assert g[iy, ix] == 1  # a bridge pillar
+    assert cell_center(f, 1, 1) == (125.0, -4625.0)
+
+
+def test_drawing_shows_the_blocked_cells_of_the_grid(tmp_path):
+    f = load_field()
+    img = draw_field(tmp_path / "field.png", f, px_per_mm=0.1)
+    assert (tmp_path / "field.png").stat().st_size > 10_000
+    plain, _ = render_top_down(f, 0.1, margin_px=60, background=(255, 255, 255))
+    g = build_grid(f)
+    agree = blocked_tinted = 0
+    for iy in range(1, f.cells_y + 1):
+        for ix in range(1, f.cells_x + 1):
+            x, y = cell_center(f, ix, iy)
+            u, v = int((x - f.x_min) * 0.1) + 60, int((f.y_max - y) * 0.1) + 60
+            tinted = int(np.abs(img[v, u].astype(int) - plain[v, u].astype(int)).sum()) > 40
+            agree += tinted == bool(g[iy, ix])
+            blocked_tinted += tinted and bool(g[iy, ix])
+    assert blocked_tinted == int(g[1:-1, 1:-1].sum())  # every blocked cell is shown blocked
+    assert agree >= 0.97 * f.cells_x * f.cells_y  # and free cells free (labels cover a few)
+
+
+def test_trajectories_are_drawn(tmp_path):
+    img = draw_trajectories(tmp_path / "t.png", {"robot": [(7500, -4400), (7500, -1000)], "robot (est)": [(7500, -4400), (7550, -1000)]})
+    assert (img == (0, 0, 255)).all(axis=2).sum() > 100
+
+
+def _bad(tmp_path, old, new):
+    p = tmp_path / "f.toml"
+    text = DEFAULT_FIELD.read_text()
+    assert old in text
+    p.write_text(text.replace(old, new, 1))
+    return p
+
+
+@pytest.mark.parametrize("old,new,key,problem", [
+    ('radius = 200.0', 'radius = -5.0', "obstacles[1].radius", "must be > 0"),
+    ('cells_x = 32', 'cells_x = 30', "grid.cells_x", "do not span"),
+    ('on = "pillar_centre"', 'on = "pillar_nowhere"', "blocks[0].on", "names no obstacle"),
+    ('center = [4000.0, 0.0]\nradius', 'center = [9000.0, 0.0]\nradius', "obstacles[1].center", "outside the playing area"),
+    ('number = 9', 'number = 10', "places[8].number", "1..9"),
+    ('kind = "strip"', 'kind = "river"', "obstacles[0].kind", "must be one of"),
+    ('width = 30.0', 'width = "wide"', "lines.width", "expected a number"),
+])
+def test_bad_field_file_names_the_key_and_the_problem(tmp_path, old, new, key, problem):
+    with pytest.raises(FieldError) as e:
+        load_field(_bad(tmp_path, old, new))
+    assert e.value.key == key and problem in str(e.value)
+
+
+def test_camera_projects_grid_crossings_where_the_pinhole_model_puts_them():
+    cam_cfg = {"noise_sigma": 0.0, "light_amp": 0.0, "flicker": 0.0, "colour_gain": [1.0, 1.0, 1.0]}
+    w = World(config={"start": (3750.0, -3500.0, 90.0), "others": {}, "camera": cam_cfg}, seed=0)
+    img = w.render_camera(0)
+    assert img.shape == (240, 320, 3) and img.dtype == np.uint8
+    # independent pinhole: camera 250 mm ahead, 450 mm up, tilted 35 deg down, hfov 50 deg
+    fx = 160 / tan(radians(25))
+    cx, cy, h, tilt = 3750.0, -3500.0 + 250.0, 450.0, radians(35)
+    hits = 0
+    for X, Y in ((3750.0, -2750.0), (3750.0, -2250.0), (4250.0, -2250.0), (3250.0, -2250.0)):
+        fwd, right = Y - cy, X - cx  # heading +y: forward is +y, right is +x
+        zc = fwd * cos(tilt) + h * sin(tilt)
+        yc = -fwd * sin(tilt) + h * cos(tilt)
+        u, v = fx * right / zc + 160, fx * yc / zc + 120
+        assert 0 <= u < 320 and 0 <= v < 240
+        assert np.allclose(w.camera.project([(X, Y, 0.0)], *_axes(w))[0], (u, v), atol=1e-6)
+        px = img[int(round(v)), int(round(u))]
+        assert px.min() > 200, (X, Y, u, v, px)  # a white line crossing
+        hits += 1
+    assert hits == 4
+    assert img[200, 40].max() < 160  # floor between lines is not white
+
+
+def _axes(w):
+    from robocon.field.camera import camera_axes
+
+    b = w.robot.body
+    return camera_axes(b.position.x, b.position.y, b.angle, w.camera.p)
+
+
+def test_referee_scores_the_butter_and_ends_the_match():
+    w = World(config={"start": (4000.0, -750.0, 90.0), "others": {}}, seed=0)
+    ref = Referee(w.field, {"duration_s": 1.0})
+    w.set_gripper(10 * MS, True)  # gripper point 450 mm ahead: (4000, -300); butter at (4000, 0) is 300 away
+    w.step_to(20 * MS)
+    ref.update(w.time_ns, w)
+    assert ref.score() == {"own": 0, "rival": 0}  # out of reach
+    w.robot.body.position = (4000.0, -500.0)
+    w.set_gripper(30 * MS, True)
+    w.step_to(40 * MS)
+    w.set_gripper(50 * MS, False)
+    w.step_to(2 * S)
+    ref.update(w.time_ns, w)
+    ev = ref.events()
+    assert [e["event"] for e in ev] == ["take", "place", "match_end"]
+    assert ev[0]["block"] == "butter" and ev[0]["points"] == 12
+    assert ref.score() == {"own": 12, "rival": 0} and ref.over
+
+
+def test_video_is_readable(tmp_path):
+    w = World(seed=0)
+    path = tmp_path / "m.avi"
+    with TopDownVideo(path, w.field, fps=10) as v:
+        for k in range(5):
+            w.step_to(k * 100 * MS)
+            v.write(w.poses(), w.render_camera(w.time_ns), w.time_ns)
+    cap = cv2.VideoCapture(str(path))
+    n = 0
+    while cap.read()[0]:
+        n += 1
+    assert n == 5
