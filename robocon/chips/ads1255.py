@@ -1,0 +1,245 @@
+"""TI ADS1255 24-bit delta-sigma ADC, an SPI slave on the gyro board (SBAS288).
+
+The gyro board wires it to its LPC2131: ``select(level)`` is /CS (0 = selected),
+``exchange(mosi, bits, mode) -> miso`` one byte clocked by the master (SPI mode 1
+per the datasheet; configuring CPHA=1 is the firmware's job, a mismatch the bus's),
+``on_drdy(level)`` the /DRDY pin (the board passes e.g. ``gpio0.drive`` of an EINT
+pin), ``set_input(volts)`` the analog input AINP (AINN at ``ainn_volts``, AINCOM
+grounded by default).
+
+Conversions run continuously at the DRATE rate (one event per conversion). A
+conversion is the input held at the instant it completes (the sinc filter's
+averaging over the period is not modelled):
+code = clip((Vdiff / (2 VREF / PGA) * 0x7FFFFF - OFC) * FSC / 0x400000) as 24-bit
+two's complement. /DRDY falls when new data is ready and rises when the 24 bits
+have been read (RDATA/RDATAC); unread data leaves /DRDY low, and it then pulses
+high right before the next update (datasheet t16 = 4 tCLKIN; modelled as a pulse
+of zero width, which edge logic still sees).
+
+Commands: WAKEUP (00h/FFh), RDATA, RDATAC, SDATAC, RREG, WREG, SELFCAL, SELFOCAL,
+SELFGCAL, SYSOCAL, SYSGCAL, SYNC, STANDBY, RESET. Power-up and RESET leave the
+part in SDATAC (TI E2E: "after power-up the device defaults to SDATAC mode").
+
+Timing the firmware must respect, and what happens if it does not:
+- t6 = 50 tCLKIN (6.51 us at 7.68 MHz) between the last command byte of RDATA,
+  RDATAC or RREG and the first output byte. Bytes clocked earlier come from the
+  output register's previous content (the last word shifted out), and still
+  count as read.
+- After SYNC + WAKEUP, RESET, STANDBY + WAKEUP or a WREG of MUX, ADCON or DRATE
+  (which restarts the filter, assumed), the first /DRDY comes after the settling
+  time, taken as one data period + 180 us (our reading of datasheet Table 13);
+  calibrations take twice the settling time (assumed; Table 14 is not modelled).
+MUX is stored only: the input is whatever the board sets. OFC reset 0 and FSC
+reset 0x400000 (gain 1) are assumed (the part's own are factory-trimmed).
+"""
+
+from collections import deque
+
+from robocon.chips.core import FirmwareFault
+from robocon.units import S, US
+
+FCLKIN_HZ = 7_680_000
+VREF = 2.5
+T6_TCLK = 50
+SETTLE_EXTRA_NS = 180 * US
+
+# registers
+STATUS, MUX, ADCON, DRATE, IO, OFC0, OFC1, OFC2, FSC0, FSC1, FSC2 = range(11)
+RESET_VALUES = (0x31, 0x01, 0x20, 0xF0, 0xE0, 0x00, 0x00, 0x00, 0x00, 0x00, 0x40)
+STATUS_DRDY, STATUS_BUFEN, STATUS_ACAL, STATUS_ORDER = 0x01, 0x02, 0x04, 0x08
+
+# commands
+WAKEUP, RDATA, RDATAC, SDATAC = 0x00, 0x01, 0x03, 0x0F
+RREG, WREG = 0x10, 0x50
+SELFCAL, SELFOCAL, SELFGCAL, SYSOCAL, SYSGCAL = 0xF0, 0xF1, 0xF2, 0xF3, 0xF4
+SYNC, STANDBY, RESET, WAKEUP_FF = 0xFC, 0xFD, 0xFE, 0xFF
+
+#: DRATE code -> samples per second (datasheet Table 26)
+DATA_RATES = {
+    0xF0: 30000, 0xE0: 15000, 0xD0: 7500, 0xC0: 3750, 0xB0: 2000, 0xA1: 1000,
+    0x92: 500, 0x82: 100, 0x72: 60, 0x63: 50, 0x53: 30, 0x43: 25, 0x33: 15,
+    0x23: 10, 0x13: 5, 0x03: 2.5,
+}
+FULL_SCALE = 0x7FFFFF
+
+
+class Ads1255:
+    def __init__(self, mcu, on_drdy=None, ainn_volts: float = 0.0, fclkin_hz: int = FCLKIN_HZ):
+        self.mcu = mcu
+        self.on_drdy = on_drdy
+        self.ainn = ainn_volts
+        self.t6_ns = -((-T6_TCLK * S) // fclkin_hz)
+        self.volts = 0.0
+        self.selected = False
+        self.drdy = 1
+        self._ev = None
+        self._power_up()
+
+    # -- state -----------------------------------------------------------------------
+    def _power_up(self) -> None:
+        self.regs = list(RESET_VALUES)
+        self.data = 0
+        self.rdatac = False
+        self._parse = None  # pending multi-byte command state
+        self._out = deque()
+        self._out_at = 0
+        self._last_out = deque([0, 0, 0])
+        self._data_left = 0
+        self._restart(self._settle_ns())
+
+    def _rate(self) -> float:
+        try:
+            return DATA_RATES[self.regs[DRATE]]
+        except KeyError:
+            raise FirmwareFault(f"ADS1255: DRATE {self.regs[DRATE]:#04x} is not a data rate") from None
+
+    def _settle_ns(self) -> int:
+        return round(S / self._rate()) + SETTLE_EXTRA_NS
+
+    def _set_drdy(self, level: int) -> None:
+        if level != self.drdy:
+            self.drdy = level
+            if self.on_drdy is not None:
+                self.on_drdy(level)
+
+    def _stop(self) -> None:
+        self.mcu.cancel(self._ev)
+        self._ev = None
+
+    def _restart(self, first_ns: int, cal=None) -> None:
+        self._stop()
+        self._set_drdy(1)
+        self._t0 = self.mcu.now + first_ns
+        self._k = 0
+        self._period = S / self._rate()
+        self._ev = self.mcu.at(self._t0, self._convert, cal)
+
+    # -- conversion ----------------------------------------------------------------------
+    def _raw(self) -> float:
+        pga = 1 << min(self.regs[ADCON] & 0x07, 6)
+        return (self.volts - self.ainn) / (2 * VREF / pga) * FULL_SCALE
+
+    def _convert(self, cal) -> None:
+        if cal is not None:
+            self._calibrate(cal)
+        regs = self.regs
+        ofc = regs[OFC2] << 16 | regs[OFC1] << 8 | regs[OFC0]
+        if ofc & 0x800000:
+            ofc -= 1 << 24
+        fsc = regs[FSC2] << 16 | regs[FSC1] << 8 | regs[FSC0]
+        code = round((self._raw() - ofc) * fsc / 0x400000)
+        code = max(-FULL_SCALE - 1, min(FULL_SCALE, code))
+        self.data = code & 0xFFFFFF
+        if not self.drdy:
+            self._set_drdy(1)  # the t16 pulse of unread data
+        self._set_drdy(0)
+        if self.rdatac:
+            self._load_data(self.mcu.now)
+        self._k += 1
+        self._ev = self.mcu.at(self._t0 + round(self._k * self._period), self._convert, None)
+
+    def _calibrate(self, cmd: int) -> None:
+        regs = self.regs
+        if cmd in (SELFCAL, SELFOCAL):
+            regs[OFC0] = regs[OFC1] = regs[OFC2] = 0
+        if cmd in (SELFCAL, SELFGCAL):
+            regs[FSC0], regs[FSC1], regs[FSC2] = 0x00, 0x00, 0x40
+        if cmd == SYSOCAL:
+            ofc = round(self._raw()) & 0xFFFFFF
+            regs[OFC0], regs[OFC1], regs[OFC2] = ofc & 0xFF, ofc >> 8 & 0xFF, ofc >> 16
+        if cmd == SYSGCAL:
+            ofc = regs[OFC2] << 16 | regs[OFC1] << 8 | regs[OFC0]
+            if ofc & 0x800000:
+                ofc -= 1 << 24
+            span = self._raw() - ofc
+            if span > 0:
+                fsc = min(round(0x400000 * FULL_SCALE / span), 0xFFFFFF)
+                regs[FSC0], regs[FSC1], regs[FSC2] = fsc & 0xFF, fsc >> 8 & 0xFF, fsc >> 16
+
+    def _load_data(self, t_cmd: int) -> None:
+        d = self.data
+        if self.regs[STATUS] & STATUS_ORDER:
+            d = int(format(d, "024b")[::-1], 2)
+        self._out = deque((d >> 16, d >> 8 & 0xFF, d & 0xFF))
+        self._out_at = t_cmd + self.t6_ns
+        self._data_left = 3
+
+    # -- analog and pins ---------------------------------------------------------------------
+    def set_input(self, volts: float) -> None:
+        self.volts = volts
+
+    def select(self, level: int) -> None:
+        self.selected = not level
+        if level:
+            self._parse = None  # /CS high abandons a partial command
+
+    # -- serial interface --------------------------------------------------------------------
+    def exchange(self, mosi: int, bits: int = 8, mode: int = 1) -> int:
+        miso = 0
+        out = self._out
+        if out:
+            byte = out.popleft()
+            old = self._last_out.popleft() if self._last_out else 0
+            miso = byte if self.mcu.now >= self._out_at else old
+            self._last_out.append(miso)
+            if self._data_left:
+                self._data_left -= 1
+                if not self._data_left:
+                    self._set_drdy(1)
+            if not self.rdatac or mosi not in (SDATAC, RESET):
+                return miso
+        self._command(mosi & 0xFF)
+        return miso
+
+    def _command(self, b: int) -> None:
+        parse = self._parse
+        if parse is not None:
+            kind, addr, count = parse
+            if kind == "rreg_n":
+                n = (b & 0x0F) + 1
+                self._out = deque(self._read_reg((addr + i) % 11) for i in range(n))
+                self._out_at = self.mcu.now + self.t6_ns
+                self._data_left = 0
+                self._parse = None
+            elif kind == "wreg_n":
+                self._parse = ("wreg", addr, (b & 0x0F) + 1)
+            else:
+                self._write_reg(addr, b)
+                self._parse = ("wreg", (addr + 1) % 11, count - 1) if count > 1 else None
+            return
+        if self.rdatac and b not in (SDATAC, RESET):
+            return  # in RDATAC only SDATAC and RESET are heard
+        if b in (WAKEUP, WAKEUP_FF):
+            if self._ev is None:
+                self._restart(self._settle_ns())
+        elif b == RDATA:
+            self._load_data(self.mcu.now)
+        elif b == RDATAC:
+            self.rdatac = True
+            self._load_data(self.mcu.now)
+        elif b == SDATAC:
+            self.rdatac = False
+        elif b & 0xF0 == RREG:
+            self._parse = ("rreg_n", b & 0x0F, 0)
+        elif b & 0xF0 == WREG:
+            self._parse = ("wreg_n", b & 0x0F, 0)
+        elif b in (SELFCAL, SELFOCAL, SELFGCAL, SYSOCAL, SYSGCAL):
+            self._restart(2 * self._settle_ns(), cal=b)
+        elif b in (SYNC, STANDBY):
+            self._stop()
+        elif b == RESET:
+            self._power_up()
+
+    def _read_reg(self, addr: int) -> int:
+        if addr == STATUS:
+            return (self.regs[STATUS] & 0xFE) | self.drdy
+        return self.regs[addr]
+
+    def _write_reg(self, addr: int, v: int) -> None:
+        if addr == STATUS:
+            v = (self.regs[STATUS] & 0xF1) | (v & 0x0E)
+        self.regs[addr] = v & 0xFF
+        if addr == DRATE:
+            self._rate()
+        if addr in (MUX, ADCON, DRATE) and self._ev is not None:
+            self._restart(self._settle_ns())
