@@ -82,6 +82,13 @@ class OtherRobot:
         t = t0_ns / S
         if self._t_start is None:
             self._t_start = t
+        if self.i >= len(self.script) or self.script[self.i]["op"] in ("wait", "wait_until"):
+            st = self.script[self.i] if self.i < len(self.script) else None
+            if st is not None and t - (self._t_start if st["op"] == "wait" else 0.0) >= st["s"]:
+                self._advance(t)
+            v = b.velocity
+            if abs(v.x) + abs(v.y) < 1.0 and abs(b.angular_velocity) < 1e-3:
+                return  # standing still: brakes need no force (the hot path of a waiting robot)
         vx = vy = 0.0
         hold = None
         fmax = FORCE_N

@@ -1,0 +1,47 @@
+"""Wall time of the world per virtual second: physics with all robots, all sensors,
+one camera frame every 165 ms (the vision laptop's rate, Table 7.2).
+
+    .venv/bin/python scripts/bench_world.py [virtual_seconds] [--profile]
+"""
+
+import cProfile
+import pstats
+import sys
+import time
+
+from robocon.field.world import World
+from robocon.units import MS, S
+
+
+def run(seconds: float) -> float:
+    w = World(seed=1)
+    w.render_camera(0)  # build the camera texture outside the timing
+    t0 = time.perf_counter()
+    n = int(seconds * 1000)
+    for k in range(1, n + 1):
+        t = k * MS
+        if k % 20 == 0:  # a 20 ms control period: weave along
+            v = 1500.0 + 300.0 * ((k // 500) % 2)
+            w.set_motor_command("left", t, v)
+            w.set_motor_command("right", t, 3000.0 - v)
+        w.step_to(t)
+        w.take_samples()
+        if k % 165 == 0:
+            w.render_camera(t)
+    return (time.perf_counter() - t0) / seconds
+
+
+def main() -> None:
+    seconds = float(sys.argv[1]) if len(sys.argv) > 1 and not sys.argv[1].startswith("-") else 10.0
+    per_s = run(seconds)
+    print(f"world: {per_s * 1000:.1f} ms wall per virtual second ({seconds:g} s simulated)")
+    if "--profile" in sys.argv:
+        pr = cProfile.Profile()
+        pr.enable()
+        run(min(seconds, 5.0))
+        pr.disable()
+        pstats.Stats(pr).sort_stats("tottime").print_stats(12)
+
+
+if __name__ == "__main__":
+    main()
