@@ -182,8 +182,10 @@ class SpiLink(Link):
         self._by_node: dict[str, str] = {}
         self._modes: dict[str, int] = {}
         for sl in spec["slaves"]:
+            if sl.get("local"):
+                continue  # a device on the master's board is answered in the master's process
             node, port = parse_end(sl["end"])
-            if node != self.master:  # a slave on the master's board is answered locally
+            if node != self.master:
                 self._ends[sl["name"]] = (node, port)
                 self._by_node[node] = sl["name"]
         self._last_mosi_bit = 0

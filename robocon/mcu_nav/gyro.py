@@ -13,7 +13,7 @@ is how a team gets there).
 """
 
 from robocon.chips.lpc213x import vic
-from robocon.chips.lpc213x.ssp import SSPSR_TFE
+from robocon.chips.lpc213x.ssp import SR_RNE, SR_TFE
 from robocon.chips.lpc213x.spi import SPIF
 from robocon.mcu_nav.pins import ADC_CS
 from robocon.protocols import gyro_frame
@@ -42,7 +42,7 @@ MDEG_PER_DEG = round(1 / gyro_frame.ANGLE_UNIT_DEG)
 
 
 class GyroFirmware:
-    def __init__(self, chip):
+    def __init__(self, chip, rom=None):
         self.r = chip.regs
         self.drdy = False
         self.angle_mdeg = 0.0
@@ -125,7 +125,7 @@ class GyroFirmware:
             self.drdy = False
             code = yield from self.ReadSample()
             self.Integrate(code)
-            if r.SSPSR & SSPSR_TFE:
+            if r.SSPSR & SR_TFE:
                 self.LoadFrame()
 
     def ReadSample(self):
@@ -149,7 +149,7 @@ class GyroFirmware:
 
     def LoadFrame(self):
         r = self.r
-        while r.SSPSR & 0x04:  # RNE: discard what the master clocked in
+        while r.SSPSR & SR_RNE:  # discard what the master clocked in
             _ = r.SSPDR
         for w in gyro_frame.encode(round(self.angle_mdeg)):
             r.SSPDR = w

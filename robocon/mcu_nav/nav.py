@@ -8,14 +8,15 @@ board's EINT0, clocks the angle/mileage frame to the main board over SSP and dro
 the line again.
 
 The encoder board's direction outputs interrupt the LPC2131 (4.2.1): a direction
-change latches the counters, so that pulses counted before the change are
-added with the old direction ("保证不错记码盘脉冲").
+change latches the counters at once ("记录下当前计数器的值并将计数器清零"), so that
+the pulses before and after the change are never mixed in one reading
+("保证不错记码盘脉冲").
 """
 
 from math import pi
 
 from robocon.chips.lpc213x import vic
-from robocon.chips.lpc213x.ssp import SSPSR_BSY, SSPSR_RNE
+from robocon.chips.lpc213x.ssp import SR_BSY, SR_RNE
 from robocon.chips.lpc213x.spi import SPIF
 from robocon.mcu_nav.pins import (
     DATA_READY,
@@ -40,12 +41,15 @@ MM_PER_COUNT = pi * MEASURING_WHEEL_DIAMETER_MM / ENCODER_LINES
 ENCODER_LATCH = 0x01  # encoder board command: latch both counters (chips/encoder_board.py)
 
 
+def _int16(value: int) -> int:
+    return value - 0x10000 if value & 0x8000 else value
+
+
 class NavFirmware:
-    def __init__(self, chip):
+    def __init__(self, chip, rom=None):
         self.r = chip.regs
         self.angle = 0  # 0.001 deg, as read from the gyro board
         self.counts = [0, 0]  # signed counts since start, left and right
-        self.direction = [1, 1]  # last direction seen on each wheel's line
         self.loops = 0
         self.gyro_errors = 0
 
@@ -103,7 +107,6 @@ class NavFirmware:
         self.InitSsp()
         self.InitSpi0()
         self.InitEint()
-        self.direction = [1 if r.IO0PIN & DIR_LEFT_PIN else 0, 1 if r.IO0PIN & DIR_RIGHT_PIN else 0]
         yield lambda: r.IO0PIN & MAIN_READY
         self.InitTimer0()
         while True:
@@ -122,9 +125,9 @@ class NavFirmware:
         r.IO0CLR = ssel
         for w in words:
             r.SSPDR = w
-        yield lambda: not r.SSPSR & SSPSR_BSY
+        yield lambda: not r.SSPSR & SR_BSY
         got = []
-        while r.SSPSR & SSPSR_RNE:
+        while r.SSPSR & SR_RNE:
             got.append(r.SSPDR)
         r.IO0SET = ssel
         return got
@@ -145,7 +148,7 @@ class NavFirmware:
         return r.S0SPDR
 
     def LatchEncoders(self):
-        """Latch the encoder board's counters and return (left, right) pulses since the last latch."""
+        """Latch the encoder board's counters: signed (left, right) counts since the last latch."""
         r = self.r
         r.IO0CLR = ENCODER_SSEL
         yield from self.Spi0Transfer(ENCODER_LATCH)
@@ -153,22 +156,21 @@ class NavFirmware:
         for _ in range(4):
             raw.append((yield from self.Spi0Transfer(0)))
         r.IO0SET = ENCODER_SSEL
-        return (raw[0] << 8) | raw[1], (raw[2] << 8) | raw[3]
+        return _int16((raw[0] << 8) | raw[1]), _int16((raw[2] << 8) | raw[3])
 
     def ReadEncoders(self):
         left, right = yield from self.LatchEncoders()
         self._accumulate(left, right)
 
     def _accumulate(self, left: int, right: int) -> None:
-        self.counts[0] += left if self.direction[0] else -left
-        self.counts[1] += right if self.direction[1] else -right
+        self.counts[0] += left
+        self.counts[1] += right
 
     def DirectionIrq(self):
-        """EINT1/EINT2: a wheel changed direction; count its pulses with the old direction first."""
+        """EINT1/EINT2: a wheel changed direction; take the counts of the old direction now."""
         r = self.r
         left, right = yield from self.LatchEncoders()
         self._accumulate(left, right)
-        self.direction = [1 if r.IO0PIN & DIR_LEFT_PIN else 0, 1 if r.IO0PIN & DIR_RIGHT_PIN else 0]
         r.EXTPOLAR = self._polarity()
         r.EXTINT = 0x06
         r.VICVectAddr = 0

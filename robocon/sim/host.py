@@ -49,6 +49,7 @@ class BoardHost:
         self.chip = chip
         self.mcu = chip.mcu
         self.devices = {}
+        self._sensor_inputs: dict[str, object] = {}  # device name -> its sensor port handler
         self._converters: dict[str, object] = {RECORD_PORT: None}
         self._slave_format: dict[str, tuple[int, int]] = {}
         for dev in devices:
@@ -61,32 +62,33 @@ class BoardHost:
         if dev["model"] == "ADS1255":
             from robocon.chips.ads1255 import Ads1255
 
-            adc = Ads1255(self.mcu)
-            adc.on_drdy = self._pin_driver(dev["drdy"])
-            self._follow_pin(dev["cs"], adc.select)
+            adc = Ads1255(self.mcu, on_drdy=self._pin_driver(dev["drdy"]))
+            self._sensor_inputs[dev["name"]] = lambda values: adc.set_input(values[0])
             return adc
         from robocon.chips.encoder_board import EncoderBoard
 
-        board = EncoderBoard(self.mcu)
-        board.on_dir_left = self._pin_driver(dev["dir_left"])
-        board.on_dir_right = self._pin_driver(dev["dir_right"])
-        self._follow_pin(dev["cs"], board.select)
+        board = EncoderBoard(self._pin_driver(dev["dir_left"]), self._pin_driver(dev["dir_right"]))
+        self._sensor_inputs[dev["name"]] = board.feed
         return board
+
+    def _gpio_pin(self, pin: str):
+        """("P0.7") -> (the chip's GPIO port object, 7)."""
+        port, _, number = pin.partition(".")
+        return getattr(self.chip, f"gpio{port[1:]}"), int(number)
 
     def _pin_driver(self, pin: str):
         """A callable that drives one of this chip's input pins from a local device."""
-        gpio = self.chip.gpio
-        number = int(pin.split(".")[1])
-        return lambda level: gpio.drive_input(number, level)
+        gpio, number = self._gpio_pin(pin)
+        return lambda level: gpio.drive(number, level)
 
     def _follow_pin(self, pin: str, fn) -> None:
         """Call ``fn(level)`` synchronously whenever this chip's output ``pin`` changes."""
-        self.chip.gpio.watch_output(int(pin.split(".")[1]), fn)
+        gpio, number = self._gpio_pin(pin)
+        gpio.watch_output(number, fn)
 
     def _pin_level(self, pin: str):
-        gpio = self.chip.gpio
-        number = int(pin.split(".")[1])
-        return lambda: gpio.pin_level(number)
+        gpio, number = self._gpio_pin(pin)
+        return lambda: gpio.level(number)
 
     def _mine(self, end: str) -> str | None:
         node, port = split_end(end, "wiring")
@@ -129,6 +131,7 @@ class BoardHost:
             for slave in link["slaves"]:
                 ssel_port = self._mine(slave["ssel"])
                 self._converters[ssel_port] = _wire_converter(name, me, f"ssel_{slave['name']}")
+                self._follow_pin(ssel_port, lambda level, s=slave["name"]: endpoint.ssel_changed(s, level))
                 if slave.get("local"):
                     endpoint.add_local_slave(slave["name"], self.devices[slave["name"]])
                 else:
@@ -174,7 +177,7 @@ class BoardHost:
 
                 self.mcu.add_port(port, set_pins)
             else:
-                self.mcu.add_port(port, self.devices[target].sensor_input)
+                self.mcu.add_port(port, self._sensor_inputs[target])
 
     # -- running --------------------------------------------------------------
     def run(self, t_end: int, deliveries) -> tuple[list, int]:

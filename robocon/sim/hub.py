@@ -37,7 +37,6 @@ class Hub:
         self._next = {node.name: 0 for node in self.boards + self.devices}
         self._pending: list = []  # heap of (t, seq, node, port, payload)
         self._seq = 0
-        self._busy_links: dict = {}  # ordered, so flush order is deterministic
 
     def run(self, t_stop: int, progress=None) -> None:
         """Advance the whole robot to virtual time ``t_stop`` (a multiple of the quantum)."""
@@ -91,18 +90,14 @@ class Hub:
         else:
             records = list(merge(*outputs, sensors, key=_by_time))
         links = self.links
-        busy = self._busy_links
         for rec in records:
             link = rec.link
             if link != "world":
                 links[link].feed(rec)
-                busy[link] = True
         notes = []
-        still_busy = {}
         latency = self.quantum
         pending = self._pending
-        for name in busy:
-            link = links[name]
+        for link in links.values():
             deliveries, annotations = link.flush(t1)
             for t, node, port, payload in deliveries:
                 t += latency
@@ -112,9 +107,6 @@ class Hub:
                 heappush(pending, (t, self._seq, node, port, payload))
             if annotations:
                 notes.extend(annotations)
-            if link.holding():
-                still_busy[name] = True
-        self._busy_links = still_busy
         if notes:
             records = sorted([*records, *notes], key=_by_time)
         if records:

@@ -14,7 +14,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from robocon.bus.capture import CaptureWriter
-from robocon.bus.faults import parse_faults
+from robocon.bus.faults import check_fault_links, parse_fault_specs
 from robocon.bus.link import make_link
 from robocon.sim import wiring as wiring_mod
 from robocon.sim.devices import DeviceHost
@@ -95,7 +95,8 @@ class Match:
         self.cfg = cfg
         self.wiring = wiring_mod.load(cfg.wiring)
         try:
-            faults = parse_faults(cfg.faults, [l["name"] for l in self.wiring["links"]], list(self.wiring["boards"]))
+            faults = parse_fault_specs(cfg.faults)
+            check_fault_links(faults, [link["name"] for link in self.wiring["links"]])
         except ValueError as exc:
             raise ConfigError(f"--fault: {exc}") from None
         self.world = _world(cfg)

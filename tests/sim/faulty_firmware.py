@@ -1,0 +1,34 @@
+"""Deliberately broken firmware for the kernel's fault tests (loaded by name from a wiring)."""
+
+import os
+import signal
+
+from robocon.mcu_mech.firmware import MechFirmware
+from robocon.units import MS
+
+FAIL_AT_NS = 50 * MS  # the board breaks 50 ms into the match
+
+
+class _Faulty(MechFirmware):
+    """The mechanism board's firmware, until it breaks at 50 ms."""
+
+    def main(self):
+        yield FAIL_AT_NS
+        self.fail()
+        yield from super().main()
+
+
+class RaisingFirmware(_Faulty):
+    def fail(self):
+        raise ZeroDivisionError("division by zero in the lift PID")
+
+
+class SpinningFirmware(_Faulty):
+    def fail(self):
+        while True:  # a C `while (1);` with the interrupts off: never yields
+            pass
+
+
+class SuicidalFirmware(_Faulty):
+    def fail(self):
+        os.kill(os.getpid(), signal.SIGKILL)

@@ -1,0 +1,70 @@
+"""A board that raises, hangs or dies stops the match with its name, the time and the cause."""
+
+import json
+import os
+import subprocess
+import sys
+import tomllib
+from pathlib import Path
+
+import pytest
+
+from robocon.bus.capture import CaptureReader
+from robocon.sim import wiring as wiring_mod
+
+ROOT = Path(__file__).resolve().parents[2]
+
+
+def _wiring_with(tmp_path: Path, firmware: str) -> Path:
+    text = wiring_mod.default_path().read_text()
+    data = tomllib.loads(text)
+    old = data["boards"]["mech"]["firmware"]
+    path = tmp_path / "wiring.toml"
+    path.write_text(text.replace(old, firmware))
+    return path
+
+
+def _match(tmp_path: Path, firmware: str, mode: str, *extra) -> subprocess.CompletedProcess:
+    wiring = _wiring_with(tmp_path, f"tests.sim.faulty_firmware:{firmware}")
+    cmd = [sys.executable, "-m", "robocon.cli", "match", "--duration", "0.5", "--no-progress",
+           "--mode", mode, "--wiring", str(wiring), "--out", str(tmp_path / "out"), *extra]
+    env = dict(os.environ, PYTHONPATH=str(ROOT))
+    return subprocess.run(cmd, capture_output=True, text=True, timeout=120, cwd=ROOT, env=env)
+
+
+def _no_board_processes_left(tmp_path: Path) -> bool:
+    out = subprocess.run(["ps", "-eo", "args"], capture_output=True, text=True).stdout
+    return str(tmp_path) not in out
+
+
+@pytest.mark.parametrize("mode", ["multiprocess", "inprocess"])
+def test_raising_firmware_stops_the_match_with_its_name_time_and_cause(tmp_path, mode):
+    result = _match(tmp_path, "RaisingFirmware", mode)
+    assert result.returncode == 3, result.stderr
+    line = result.stderr.strip().splitlines()[-1]
+    assert "board mech failed at 0.050000 s" in line
+    assert "ZeroDivisionError" in line and "Traceback" not in result.stderr
+    assert "lift PID" in (tmp_path / "out" / "fault.log").read_text()
+    summary = json.loads((tmp_path / "out" / "summary.json").read_text())
+    assert summary["error"]["board"] == "mech"
+    records = list(CaptureReader(tmp_path / "out" / "capture.rbcap"))
+    assert records and records[-1].t_ns < 60_000_000  # the capture is kept up to the fault
+    assert _no_board_processes_left(tmp_path)
+
+
+@pytest.mark.parametrize("mode", ["multiprocess", "inprocess"])
+def test_firmware_that_never_yields_is_caught_by_the_watchdog(tmp_path, mode):
+    result = _match(tmp_path, "SpinningFirmware", mode, "--watchdog", "1")
+    assert result.returncode == 3, result.stderr
+    line = result.stderr.strip().splitlines()[-1]
+    assert "board mech failed at" in line and "wall time" in line
+    assert (tmp_path / "out" / "capture.rbcap").exists()
+    assert _no_board_processes_left(tmp_path)
+
+
+def test_killed_board_process_is_reported(tmp_path):
+    result = _match(tmp_path, "SuicidalFirmware", "multiprocess")
+    assert result.returncode == 3, result.stderr
+    line = result.stderr.strip().splitlines()[-1]
+    assert "board mech failed at 0.05" in line and "SIGKILL" in line
+    assert _no_board_processes_left(tmp_path)
