@@ -130,6 +130,9 @@ class Mcu:
                     break
                 self.now = resume
                 self._step(top)
+                # firmware may itself have made an IRQ takeable (VICIntEnable, sei())
+                if self.irq_pending and not self.irq_masked:
+                    self._service_irqs()
             elif t_next < t_end:
                 entry = heappop(queue)
                 self.now = entry[0]

@@ -1,0 +1,81 @@
+"""ATmega128 I/O ports A-G: PORTx, DDRx, PINx (datasheet "I/O Ports").
+
+Each pin is a port ``"PA0"`` .. ``"PG4"``: an output pin (DDR = 1) emits its level
+when it becomes an output and on every change; a level delivered to the port is
+what PINx reads for an input. An input pin no one drives reads its pull-up, i.e.
+PORTx's bit (1 = pull-up on). Alternate pin functions (USART, SPI) do not gate
+the port logic here. ``watch_output(pin, fn)``, ``drive(pin, level)`` and
+``level(pin)`` serve on-board wires, as on the LPC.
+"""
+
+PORT_WIDTH = {"A": 8, "B": 8, "C": 8, "D": 8, "E": 8, "F": 8, "G": 5}
+
+
+class AvrPort:
+    __slots__ = ("mcu", "letter", "mask", "port", "ddr", "inp", "driven", "_drive", "_outmask",
+                 "_names", "_out_watch")
+
+    def __init__(self, mcu, letter: str):
+        self.mcu = mcu
+        self.letter = letter
+        self.mask = (1 << PORT_WIDTH[letter]) - 1
+        self.port = 0
+        self.ddr = 0
+        self.inp = 0
+        self.driven = 0  # pins an external level has been delivered to
+        self._drive = 0
+        self._outmask = 0
+        self._names = [f"P{letter}{n}" for n in range(PORT_WIDTH[letter])]
+        self._out_watch: dict[int, list] = {}
+        for n, name in enumerate(self._names):
+            mcu.add_port(name, lambda level, n=n: self.drive(n, level))
+
+    def drive(self, pin: int, level: int) -> None:
+        bit = 1 << pin
+        self.driven |= bit
+        if level:
+            self.inp |= bit
+        else:
+            self.inp &= ~bit
+
+    def watch_output(self, pin: int, fn) -> None:
+        self._out_watch.setdefault(pin, []).append(fn)
+
+    def level(self, pin: int) -> int:
+        return self._r_pin() >> pin & 1
+
+    def _changed(self) -> None:
+        outmask = self.ddr
+        drive = self.port & outmask
+        changes = ((drive ^ self._drive) | (outmask & ~self._outmask)) & outmask
+        self._drive = drive
+        self._outmask = outmask
+        while changes:
+            low = changes & -changes
+            changes ^= low
+            pin = low.bit_length() - 1
+            level = 1 if drive & low else 0
+            self.mcu.emit(self._names[pin], level)
+            for fn in self._out_watch.get(pin, ()):
+                fn(level)
+
+    def _r_pin(self):
+        ddr = self.ddr
+        ext = (self.inp & self.driven) | (self.port & ~self.driven)
+        return ((self.port & ddr) | (ext & ~ddr)) & self.mask
+
+    def _w_port(self, v):
+        self.port = v & self.mask
+        self._changed()
+
+    def _w_ddr(self, v):
+        self.ddr = v & self.mask
+        self._changed()
+
+    def registers(self) -> dict:
+        x = self.letter
+        return {
+            f"PORT{x}": (lambda: self.port, self._w_port),
+            f"DDR{x}": (lambda: self.ddr, self._w_ddr),
+            f"PIN{x}": (self._r_pin, None),
+        }
