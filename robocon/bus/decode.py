@@ -16,25 +16,15 @@ or slave loads, and not the links' annotations (what a receiver got, an RS-485
 collision, a dropped character), which repeat a character already captured.
 """
 
-from robocon.bus.records import (
-    CFG, COLLISION, DROPPED, FRAMING, INJECTED, LOAD, PARITY, RS485, SPI, TRUNCATED, UART, UNDRIVEN, Record,
-)
+from robocon.bus.records import CFG, LOAD, NOTE, RS485, SPI, UART, Record
 from robocon.protocols import gyro_frame, nav_frame, rs485, vision
-
-#: src of the annotations a link model adds (bus/rs485.py, bus/wire.py).
-LINK_SRC = "bus"
-# Flags only link annotations carry on a character or wire edge; an SPI frame
-# record carries STALE/COLLISION itself, as the bus endpoint emits it.
-_NOTE_FLAGS = FRAMING | PARITY | INJECTED | DROPPED | COLLISION | UNDRIVEN | TRUNCATED
 
 
 def line_activity(rec: Record) -> bool:
     """True for a record of what a node drove on the line (not a cfg, load or link annotation)."""
     if rec.flags & (CFG | LOAD):
         return False
-    if rec.kind == SPI:
-        return True
-    return rec.src != LINK_SRC and not rec.flags & _NOTE_FLAGS
+    return not rec.flags & NOTE
 
 
 class FrameDecoder:

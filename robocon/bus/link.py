@@ -20,7 +20,7 @@ still on the wire at the horizon) and resolves it at a later flush.
 from typing import NamedTuple
 
 from robocon.bus.faults import FaultInjector, LinkFaults
-from robocon.bus.records import Record
+from robocon.bus.records import NOTE, Record
 
 
 class Delivery(NamedTuple):
@@ -57,6 +57,8 @@ class Link:
         """Deliveries (sorted by time) and annotations resolved up to ``horizon_ns``."""
         out, notes = self._out, self._notes
         self._out, self._notes = [], []
+        if notes:  # one place marks every annotation, so nothing mistakes it for a node's output
+            notes = [n._replace(flags=n.flags | NOTE) for n in notes]
         if len(out) > 1:
             out.sort(key=_t_of)
         return out, notes

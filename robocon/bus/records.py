@@ -49,6 +49,7 @@ STALE = 0x0040  # SPI slave had nothing loaded; MISO repeats the last word
 UNDRIVEN = 0x0080  # RS-485 node transmitted with its driver disabled
 TRUNCATED = 0x0100  # RS-485 driver disabled before the character ended
 PARITY = 0x0200  # parity error at the receiver
+NOTE = 0x0400  # written by a link model about what happened, not driven by a node
 
 FLAG_NAMES = {
     CFG: "cfg",
@@ -61,6 +62,7 @@ FLAG_NAMES = {
     UNDRIVEN: "undriven",
     TRUNCATED: "truncated",
     PARITY: "parity",
+    NOTE: "note",
 }
 
 

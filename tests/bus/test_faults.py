@@ -4,7 +4,7 @@ import pytest
 
 from robocon.bus.faults import LinkFaults, check_fault_links, parse_fault_spec, parse_fault_specs
 from robocon.bus.link import make_link
-from robocon.bus.records import CFG, DROPPED, INJECTED, SPI, UART, WIRE, Record
+from robocon.bus.records import CFG, DROPPED, INJECTED, SPI, UART, WIRE, Record, NOTE
 from robocon.bus.serial_line import LCR_8N1, LSR_BI, LSR_FE, frame_time_ns
 from robocon.units import MS
 
@@ -90,7 +90,7 @@ def test_stuck_wire_holds_its_level():
     lnk.feed(Record(50, WIRE, "data_ready", "nav", 0, (1, "")))
     out, notes = lnk.flush(MS)
     assert out == [(0, "main", "P0.16", 0)]
-    assert [n.flags for n in notes] == [INJECTED | DROPPED]
+    assert [n.flags for n in notes] == [INJECTED | DROPPED | NOTE]
 
 
 def test_stuck_low_uart_gives_one_break_then_nothing():

@@ -5,7 +5,7 @@ import json
 import pytest
 
 from robocon.bus.capture import CaptureError, CaptureWriter
-from robocon.bus.records import CFG, COLLISION, DROPPED, LOAD, RS485, SENSOR, SPI, UART, WIRE, Record
+from robocon.bus.records import CFG, COLLISION, DROPPED, LOAD, NOTE, RS485, SENSOR, SPI, UART, WIRE, Record
 from robocon.bus.show import show_lines
 from robocon.protocols import gyro_frame, nav_frame, rs485, vision
 
@@ -33,7 +33,7 @@ def traffic():
         t += 86_806
         recs.append(Record(t, RS485, "rs485", "mech", 0, (b, 115200, 3)))
     # a link annotation repeats a character; it is listed but never decoded again
-    recs.append(Record(t, RS485, "rs485", "bus", COLLISION, (b, 115200, 3)))
+    recs.append(Record(t, RS485, "rs485", "bus", COLLISION | NOTE, (b, 115200, 3)))
     packet = vision.encode(vision.TYPE_RESULT, vision.result_payload((350, -20), 2, [(500, 0), (750, -250)]))
     for b in packet:
         t += 86_806
@@ -71,7 +71,7 @@ def test_text_lists_every_record_and_names_frames_after_them(cap):
     assert texts[5] == "    = vision STATUS: state 1, frames 321"
     # the nav frame is named right after its eighth word
     assert frames[0][0] == 8 and "0x" + format(nav_frame.encode(90_500, 123_456, -7_890)[7], "04x") in lines[7]
-    assert any("[collision]" in line for line in lines)
+    assert any("[collision, note]" in line for line in lines)
     assert any("cfg 115200 8E1" in line for line in lines)
     assert any("load 0x5aa5 slave gyro" in line for line in lines)
 
@@ -93,7 +93,7 @@ def test_json_fields_per_kind_and_decoded_on_completing_record(cap):
     reply = next(o for o in objs if o["kind"] == "rs485" and "decoded" in o and o["src"] == "mech")
     assert reply["flags"] == []
     note = next(o for o in objs if o["src"] == "bus")
-    assert note["flags"] == ["collision"] and "decoded" not in note
+    assert note["flags"] == ["collision", "note"] and "decoded" not in note
     assert reply["decoded"][0]["reply"] is True and reply["decoded"][0]["node"] == "mech"
     result = next(o["decoded"][0] for o in objs if "decoded" in o and o["decoded"][0]["protocol"] == "vision")
     assert result["block"] == [350, -20] and result["obstacles"] == [[500, 0], [750, -250]]
@@ -113,7 +113,7 @@ def test_link_filter_and_unknown_link(cap):
 
 def test_dropped_bytes_do_not_complete_a_frame(tmp_path):
     recs = [r for r in traffic() if r.link == "rs485" and r.src == "main"]
-    recs[3] = recs[3]._replace(flags=DROPPED)
+    recs[3] = recs[3]._replace(flags=DROPPED | NOTE)
     path = tmp_path / "c.rbcap"
     with CaptureWriter(path, HEADER) as w:
         w.write_many(recs)

@@ -6,7 +6,7 @@ import subprocess
 import pytest
 
 from robocon.bus.capture import CaptureWriter
-from robocon.bus.records import CFG, COLLISION, FRAMING, LOAD, RS485, SPI, UART, WIRE, Record
+from robocon.bus.records import CFG, COLLISION, FRAMING, LOAD, NOTE, RS485, SPI, UART, WIRE, Record, NOTE
 from robocon.bus.serial_line import frame_time_ns
 from robocon.bus.vcd import DEFAULT_SPI_HZ, LEAD_NS, TIMESCALE_NS, export_vcd
 from robocon.protocols import nav_frame, rs485, vision
@@ -44,8 +44,8 @@ def build(tmp_path, spi_mode=0):
     part, t = serial_records("rs485", "main", RS485, RS485_BYTES, 115200, 0x03, 0)  # starts at capture time 0
     recs += part
     # link annotations repeat characters already captured: no line of their own
-    recs.append(Record(part[2].t_ns, RS485, "rs485", "bus", COLLISION, (0x12, 115200, 3)))
-    recs.append(Record(part[3].t_ns, RS485, "rs485", "mech", FRAMING, (0x34, 115200, 3)))
+    recs.append(Record(part[2].t_ns, RS485, "rs485", "bus", COLLISION | NOTE, (0x12, 115200, 3)))
+    recs.append(Record(part[3].t_ns, RS485, "rs485", "mech", FRAMING | NOTE, (0x34, 115200, 3)))
     recs.append(Record(t, WIRE, "rs485", "main", 0, (0, "de")))
     # the vision laptop at 9600 7E1 to show the line format follows the record
     part, t = serial_records("vision", "laptop", UART, VISION_BYTES[:6], 9600, 0x1A, t + 50 * US)
