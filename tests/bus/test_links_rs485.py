@@ -1,7 +1,7 @@
 """RS-485 bus: drivers, echo, collisions, cut characters, undriven characters."""
 
 from robocon.bus.link import make_link
-from robocon.bus.records import CFG, COLLISION, RS485, TRUNCATED, UNDRIVEN, WIRE, Record
+from robocon.bus.records import CFG, COLLISION, NOTE, RS485, TRUNCATED, UNDRIVEN, WIRE, Record
 from robocon.bus.serial_line import LCR_8N1, LSR_FE, frame_time_ns
 from robocon.units import MS
 
@@ -123,7 +123,7 @@ def test_character_sent_with_de_low_is_undriven_and_unheard():
     tx(lnk, 1000, "mech", 0x42)
     out, notes = run(lnk)
     assert out == []
-    assert [(n.src, n.flags, n.payload[0]) for n in notes] == [("bus", UNDRIVEN, 0x42)]
+    assert [(n.src, n.flags, n.payload[0]) for n in notes] == [("bus", UNDRIVEN | NOTE, 0x42)]
 
 
 def test_character_on_the_wire_at_the_horizon_is_held_then_delivered_at_its_time():

@@ -71,7 +71,7 @@ def test_text_lists_every_record_and_names_frames_after_them(cap):
     assert texts[5] == "    = vision STATUS: state 1, frames 321"
     # the nav frame is named right after its eighth word
     assert frames[0][0] == 8 and "0x" + format(nav_frame.encode(90_500, 123_456, -7_890)[7], "04x") in lines[7]
-    assert any("[collision, note]" in line for line in lines)
+    assert any("[collision,note]" in line for line in lines)
     assert any("cfg 115200 8E1" in line for line in lines)
     assert any("load 0x5aa5 slave gyro" in line for line in lines)
 
