@@ -1,0 +1,102 @@
+"""ATmega128: USART timing/buffers/vectors, Timer0 CTC, ports, SPI slave."""
+
+from robocon.bus.records import STALE
+from robocon.bus.serial_line import frame_time_ns
+from robocon.chips.atmega128.chip import Atmega128
+from robocon.units import MS, US
+
+
+def _usart():
+    chip = Atmega128("mech")
+    r = chip.regs
+    r.UBRR0H = 0
+    r.UBRR0L = 8  # 16 MHz / (16 * 9) = 111111 baud: the real rounding error
+    r.UCSR0C = 0x06
+    r.UCSR0B = 0x18  # RXEN, TXEN
+    return chip, r, chip.mcu
+
+
+def test_usart_cfg_and_back_to_back_tx_through_udr_buffer():
+    chip, r, mcu = _usart()
+    r.UDR0 = 0x10  # straight to the shift register
+    r.UDR0 = 0x11  # waits in the UDR buffer
+    assert not r.UCSR0A & 0x20  # UDRE
+    r.UDR0 = 0x12  # ignored: UDRE was 0
+    mcu.run_until(1 * MS)
+    out = mcu.take_outputs()
+    assert [p for _t, _n, p in out] == [("cfg", 111111, 3), ("tx", 0x10, 111111, 3),
+                                        ("tx", 0x11, 111111, 3)]
+    assert out[2][0] - out[1][0] == frame_time_ns(111111, 3)
+    assert r.UCSR0A & 0x60 == 0x60  # TXC, UDRE
+    r.UCSR0A = 0x40
+    assert not r.UCSR0A & 0x40
+
+
+def test_usart_rx_vector_buffer_and_overrun():
+    chip, r, mcu = _usart()
+    got = []
+    chip.install("USART0_RX", lambda: got.append((mcu.now, r.UDR0)))
+    r.UCSR0B = 0x98  # RXCIE
+    chip.sei()
+    mcu.deliver(100 * US, "USART0", ("rx", 0x55, 0))
+    mcu.run_until(1 * MS)
+    assert got == [(100 * US, 0x55)]
+    chip.cli()
+    for i in range(4):
+        mcu.deliver(2 * MS + i, "USART0", ("rx", i, 0))
+    mcu.run_until(3 * MS)
+    assert r.UCSR0A & 0x08  # DOR
+    assert [r.UDR0 for _ in range(3)] == [0, 1, 2]
+    assert not r.UCSR0A & 0x80
+
+
+def test_timer0_ctc_interrupt_every_millisecond():
+    chip = Atmega128("mech")
+    r, mcu = chip.regs, chip.mcu
+    ticks = []
+    chip.install("TIMER0_COMP", lambda: ticks.append(mcu.now))
+    r.OCR0 = 249
+    r.TIMSK = 0x02
+    r.TCCR0 = 0x08 | 0x04  # CTC, clk/64: 250 ticks of 4 us
+    chip.sei()
+    mcu.run_until(5 * MS + 1)
+    assert ticks == [1 * MS, 2 * MS, 3 * MS, 4 * MS, 5 * MS]
+    assert not r.TIFR & 0x02  # cleared by the vector
+
+
+def test_timer0_normal_overflow_flag_polled_and_w1c():
+    chip = Atmega128("mech")
+    r, mcu = chip.regs, chip.mcu
+    r.TCCR0 = 0x01  # clk/1: 256 ticks = 16 us
+    mcu.run_until(16 * US)
+    assert not r.TIFR & 0x01
+    mcu.run_until(16 * US + 1)
+    assert r.TIFR & 0x01
+    assert r.TCNT0 == 0
+    r.TIFR = 0x01
+    assert not r.TIFR & 0x01
+
+
+def test_ports_emit_outputs_and_read_inputs_with_pullups():
+    chip = Atmega128("mech")
+    r, mcu = chip.regs, chip.mcu
+    r.PORTB = 0x03  # PB0 high once an output, PB1 pull-up
+    r.DDRB = 0x01
+    assert [(n, p) for _t, n, p in mcu.take_outputs()] == [("PB0", 1)]
+    assert r.PINB & 0x03 == 0x03
+    mcu.deliver(10, "PB1", 0)
+    mcu.run_until(20)
+    assert r.PINB & 0x02 == 0
+
+
+def test_spi_slave_load_frame_stale():
+    chip = Atmega128("mech")
+    r, mcu = chip.regs, chip.mcu
+    r.SPCR = 0x40  # SPE, slave, mode 0
+    r.SPDR = 0x5A
+    assert [p for _t, _n, p in mcu.take_outputs()] == [("cfg", 8, 0), ("load", 0x5A)]
+    mcu.deliver(100, "SPI", ("frame", 0xC3, STALE))
+    mcu.run_until(200)
+    assert r.SPSR & 0x80
+    assert r.SPDR == 0xC3
+    assert not r.SPSR & 0x80
