@@ -181,3 +181,14 @@ def test_gpio_outputs_emit_on_change_only():
     r.IO0CLR = 1 << 10
     assert [(p, v) for _t, p, v in mcu.take_outputs()] == [("P0.10", 1), ("P0.10", 0)]
     assert chip.gpio0.level(10) == 0
+
+
+def test_pll_settings_apply_only_at_a_valid_feed():
+    chip = Lpc2131("t")
+    r = chip.regs
+    r.PLLCFG = 0x23
+    r.PLLCON = 1
+    assert not r.PLLSTAT & 0x400
+    r.PLLFEED = 0xAA
+    r.PLLFEED = 0x55
+    assert r.PLLSTAT == 0x400 | 0x100 | 0x23

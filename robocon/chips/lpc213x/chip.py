@@ -2,8 +2,8 @@
 
 ``chip.regs`` is the flat register file (UM10120 names), ``chip.mcu`` the core.
 PCLK defaults to 44.2368 MHz = 11.0592 MHz x 4 (thesis 3.5.2: "SPI_clk = Fpclk /
-SPCCR = 11.0592 x 4 MHz / 8"); the PLL/VPB setup is not modelled, PCLK is what
-the board was built with.
+SPCCR = 11.0592 x 4 MHz / 8"); PLL/VPB/MAM registers are stored (``sysctl.py``)
+but PCLK stays what the board was built with.
 
 Ports (``PORTS``):
   P0.0 .. P0.31, P1.16 .. P1.31  GPIO pins: out level 0/1 on change, in level
@@ -27,6 +27,7 @@ from robocon.chips.lpc213x.pinsel import RXD0, RXD1, TXD0, TXD1, PinConnect
 from robocon.chips.lpc213x.pwm import Pwm
 from robocon.chips.lpc213x.spi import Spi0
 from robocon.chips.lpc213x.ssp import Ssp
+from robocon.chips.lpc213x.sysctl import SystemControl
 from robocon.chips.lpc213x.timer import Timer
 from robocon.chips.lpc213x.uart import Uart
 from robocon.chips.lpc213x.vic import Vic
@@ -53,6 +54,7 @@ class Lpc213x:
         self.pclk_hz = pclk
         self.on_reset = None
         self.mcu = mcu = Mcu(name)
+        self.sysctl = SystemControl()
         self.pinsel = PinConnect()
         self.vic = v = Vic(mcu)
         self.gpio0 = GpioPort(mcu, 0, self.pinsel)
@@ -67,7 +69,7 @@ class Lpc213x:
         self.pwm = Pwm(mcu, v, vic_channels.PWM0, pclk, self.pinsel)
         self.wdt = Watchdog(mcu, v, vic_channels.WDT, pclk, self._reset)
         self.regs = build_register_file(f"{self.part}_{name}", [
-            self.pinsel.registers(), v.registers(), self.gpio0.registers(legacy_aliases=True),
+            self.sysctl.registers(), self.pinsel.registers(), v.registers(), self.gpio0.registers(legacy_aliases=True),
             self.gpio1.registers(), self.extint.registers(), self.timer0.registers(),
             self.timer1.registers(), self.uart0.registers(), self.uart1.registers(),
             self.uart1.modem_registers(), self.spi0.registers(), self.ssp.registers(),
