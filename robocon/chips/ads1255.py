@@ -36,7 +36,7 @@ reset 0x400000 (gain 1) are assumed (the part's own are factory-trimmed).
 from collections import deque
 
 from robocon.chips.core import FirmwareFault
-from robocon.units import S, US
+from robocon.units import US, S
 
 FCLKIN_HZ = 7_680_000
 VREF = 2.5
@@ -56,15 +56,30 @@ SYNC, STANDBY, RESET, WAKEUP_FF = 0xFC, 0xFD, 0xFE, 0xFF
 
 #: DRATE code -> samples per second (datasheet Table 26)
 DATA_RATES = {
-    0xF0: 30000, 0xE0: 15000, 0xD0: 7500, 0xC0: 3750, 0xB0: 2000, 0xA1: 1000,
-    0x92: 500, 0x82: 100, 0x72: 60, 0x63: 50, 0x53: 30, 0x43: 25, 0x33: 15,
-    0x23: 10, 0x13: 5, 0x03: 2.5,
+    0xF0: 30000,
+    0xE0: 15000,
+    0xD0: 7500,
+    0xC0: 3750,
+    0xB0: 2000,
+    0xA1: 1000,
+    0x92: 500,
+    0x82: 100,
+    0x72: 60,
+    0x63: 50,
+    0x53: 30,
+    0x43: 25,
+    0x33: 15,
+    0x23: 10,
+    0x13: 5,
+    0x03: 2.5,
 }
 FULL_SCALE = 0x7FFFFF
 
 
 class Ads1255:
-    def __init__(self, mcu, on_drdy=None, ainn_volts: float = 0.0, fclkin_hz: int = FCLKIN_HZ):
+    def __init__(
+        self, mcu, on_drdy=None, ainn_volts: float = 0.0, fclkin_hz: int = FCLKIN_HZ
+    ):
         self.mcu = mcu
         self.on_drdy = on_drdy
         self.ainn = ainn_volts
@@ -91,7 +106,9 @@ class Ads1255:
         try:
             return DATA_RATES[self.regs[DRATE]]
         except KeyError:
-            raise FirmwareFault(f"ADS1255: DRATE {self.regs[DRATE]:#04x} is not a data rate") from None
+            raise FirmwareFault(
+                f"ADS1255: DRATE {self.regs[DRATE]:#04x} is not a data rate"
+            ) from None
 
     def _settle_ns(self) -> int:
         return round(S / self._rate()) + SETTLE_EXTRA_NS
@@ -136,7 +153,9 @@ class Ads1255:
         if self.rdatac:
             self._load_data(self.mcu.now)
         self._k += 1
-        self._ev = self.mcu.at(self._t0 + round(self._k * self._period), self._convert, None)
+        self._ev = self.mcu.at(
+            self._t0 + round(self._k * self._period), self._convert, None
+        )
 
     def _calibrate(self, cmd: int) -> None:
         regs = self.regs
@@ -154,7 +173,11 @@ class Ads1255:
             span = self._raw() - ofc
             if span > 0:
                 fsc = min(round(0x400000 * FULL_SCALE / span), 0xFFFFFF)
-                regs[FSC0], regs[FSC1], regs[FSC2] = fsc & 0xFF, fsc >> 8 & 0xFF, fsc >> 16
+                regs[FSC0], regs[FSC1], regs[FSC2] = (
+                    fsc & 0xFF,
+                    fsc >> 8 & 0xFF,
+                    fsc >> 16,
+                )
 
     def _load_data(self, t_cmd: int) -> None:
         d = self.data
@@ -205,7 +228,9 @@ class Ads1255:
                 self._parse = ("wreg", addr, (b & 0x0F) + 1)
             else:
                 self._write_reg(addr, b)
-                self._parse = ("wreg", (addr + 1) % 11, count - 1) if count > 1 else None
+                self._parse = (
+                    ("wreg", (addr + 1) % 11, count - 1) if count > 1 else None
+                )
             return
         if self.rdatac and b not in (SDATAC, RESET):
             return  # in RDATAC only SDATAC and RESET are heard

@@ -24,8 +24,17 @@ _MAX = 0x7FFF
 
 
 class EncoderBoard:
-    __slots__ = ("left", "right", "dir_left", "dir_right", "on_dir_left", "on_dir_right",
-                 "_out", "_index", "selected")
+    __slots__ = (
+        "_index",
+        "_out",
+        "dir_left",
+        "dir_right",
+        "left",
+        "on_dir_left",
+        "on_dir_right",
+        "right",
+        "selected",
+    )
 
     def __init__(self, on_dir_left=None, on_dir_right=None):
         self.left = 0
@@ -64,6 +73,8 @@ class EncoderBoard:
             left = max(-_MAX, min(_MAX, self.left))
             right = max(-_MAX, min(_MAX, self.right))
             self.left = self.right = 0
-            self._out = left.to_bytes(2, "big", signed=True) + right.to_bytes(2, "big", signed=True)
+            self._out = left.to_bytes(2, "big", signed=True) + right.to_bytes(
+                2, "big", signed=True
+            )
             self._index = 0
         return 0

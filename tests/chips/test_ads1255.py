@@ -1,5 +1,7 @@
 """ADS1255 on a gyro-board LPC2131: command sequence, conversion code, DRDY timing."""
 
+import itertools
+
 from robocon.chips import ads1255 as ads
 from robocon.chips.lpc213x.chip import Lpc2131
 from robocon.units import MS, US
@@ -65,7 +67,7 @@ def _firmware(r, results, early=False):
 
 
 def test_command_sequence_reads_the_code_of_the_input_voltage():
-    chip, r, mcu, adc, falls = _board()
+    _chip, r, mcu, adc, _falls = _board()
     adc.set_input(1.25)  # 1.25 V / (2 * 2.5 V) of full scale
     results = {}
     mcu.start(_firmware(r, results))
@@ -75,15 +77,15 @@ def test_command_sequence_reads_the_code_of_the_input_voltage():
 
 
 def test_drdy_falls_at_the_configured_rate():
-    chip, r, mcu, adc, falls = _board()
+    _chip, r, mcu, _adc, falls = _board()
     mcu.start(_firmware(r, {}))
     mcu.run_until(10 * MS)
     steady = falls[-5:]
-    assert [b - a for a, b in zip(steady, steady[1:])] == [1 * MS] * 4
+    assert [b - a for a, b in itertools.pairwise(steady)] == [1 * MS] * 4
 
 
 def test_reading_before_t6_returns_previous_output():
-    chip, r, mcu, adc, falls = _board()
+    _chip, r, mcu, adc, _falls = _board()
     adc.set_input(1.25)
     results = {}
     mcu.start(_firmware(r, results, early=True))
@@ -92,7 +94,7 @@ def test_reading_before_t6_returns_previous_output():
 
 
 def test_pga_and_clipping():
-    chip, r, mcu, adc, falls = _board()
+    _chip, _r, mcu, adc, _falls = _board()
     adc.regs[ads.ADCON] = 0x21  # PGA 2: full scale +/-2.5 V
     adc.set_input(3.0)
     mcu.run_until(5 * MS)

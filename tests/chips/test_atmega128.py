@@ -17,15 +17,18 @@ def _usart():
 
 
 def test_usart_cfg_and_back_to_back_tx_through_udr_buffer():
-    chip, r, mcu = _usart()
+    _chip, r, mcu = _usart()
     r.UDR0 = 0x10  # straight to the shift register
     r.UDR0 = 0x11  # waits in the UDR buffer
     assert not r.UCSR0A & 0x20  # UDRE
     r.UDR0 = 0x12  # ignored: UDRE was 0
     mcu.run_until(1 * MS)
     out = mcu.take_outputs()
-    assert [p for _t, _n, p in out] == [("cfg", 111111, 3), ("tx", 0x10, 111111, 3),
-                                        ("tx", 0x11, 111111, 3)]
+    assert [p for _t, _n, p in out] == [
+        ("cfg", 111111, 3),
+        ("tx", 0x10, 111111, 3),
+        ("tx", 0x11, 111111, 3),
+    ]
     assert out[2][0] - out[1][0] == frame_time_ns(111111, 3)
     assert r.UCSR0A & 0x60 == 0x60  # TXC, UDRE
     r.UCSR0A = 0x40

@@ -2,7 +2,7 @@
 
 from robocon.bus.records import STALE
 from robocon.chips.lpc213x.chip import PCLK_HZ, Lpc2131
-from robocon.units import MS, S, US
+from robocon.units import MS, US, S
 
 
 class FakeEndpoint:
@@ -31,7 +31,7 @@ FRAME8 = round(8 * 8 * S / PCLK_HZ)
 
 
 def test_spi0_frame_calls_endpoint_and_sets_spif_after_bit_time():
-    chip, r, mcu, ep = _spi()
+    _chip, r, mcu, ep = _spi()
     r.S0SPDR = 0xA5
     assert ep.calls == [(0, 0xA5, 8, 1, PCLK_HZ / 8)]
     mcu.run_until(FRAME8)
@@ -42,7 +42,7 @@ def test_spi0_frame_calls_endpoint_and_sets_spif_after_bit_time():
 
 
 def test_spif_clears_only_by_spsr_read_then_spdr_access():
-    chip, r, mcu, ep = _spi()
+    chip, r, mcu, _ep = _spi()
     r.S0SPDR = 0x01
     mcu.run_until(2 * US)
     assert r.S0SPDR == 0x3C  # data register alone ...
@@ -53,7 +53,7 @@ def test_spif_clears_only_by_spsr_read_then_spdr_access():
 
 
 def test_spdr_write_during_transfer_sets_wcol_and_is_lost():
-    chip, r, mcu, ep = _spi()
+    _chip, r, _mcu, ep = _spi()
     r.S0SPDR = 0x01
     r.S0SPDR = 0x02
     assert r.S0SPSR & 0x40
@@ -73,7 +73,7 @@ def _ssp_master(replies):
 
 
 def test_ssp_master_frames_back_to_back_and_rx_fifo_contents():
-    chip, r, mcu, ep = _ssp_master([0x10, 0x11, 0x12, 0x13])
+    _chip, r, mcu, ep = _ssp_master([0x10, 0x11, 0x12, 0x13])
     for w in (1, 2, 3, 4):
         r.SSPDR = w
     assert r.SSPSR & 0x10  # BSY
@@ -86,7 +86,7 @@ def test_ssp_master_frames_back_to_back_and_rx_fifo_contents():
 
 
 def test_ssp_rx_overrun_and_half_full_interrupt():
-    chip, r, mcu, ep = _ssp_master(list(range(9)))
+    _chip, r, mcu, _ep = _ssp_master(list(range(9)))
     r.SSPIMSC = 0x04 | 0x01
     for w in range(9):
         r.SSPDR = w
@@ -100,7 +100,7 @@ def test_ssp_rx_overrun_and_half_full_interrupt():
 
 
 def test_ssp_rx_timeout_after_32_bit_periods():
-    chip, r, mcu, ep = _ssp_master([0x77])
+    _chip, r, mcu, _ep = _ssp_master([0x77])
     r.SSPDR = 1
     mcu.run_until(FRAME8 + 1)
     assert not r.SSPRIS & 0x02
@@ -117,7 +117,11 @@ def test_ssp_slave_load_frame_and_stale():
     r.SSPDR = 0x11
     r.SSPDR = 0x22
     assert [p for _t, _n, p in mcu.take_outputs()] == [
-        ("cfg", 8, 0), ("cfg", 8, 3), ("load", 0x11), ("load", 0x22)]
+        ("cfg", 8, 0),
+        ("cfg", 8, 3),
+        ("load", 0x11),
+        ("load", 0x22),
+    ]
     mcu.deliver(1000, "SSP", ("frame", 0xA0, 0))
     mcu.deliver(2000, "SSP", ("frame", 0xA1, STALE))
     mcu.run_until(3000)
@@ -137,7 +141,9 @@ def test_pwm_latched_duty_and_period_output():
     r.PWMLER = 0x05
     r.PWMTCR = 0x09
     mcu.run_until(1 * MS)
-    assert [(n, p) for _t, n, p in mcu.take_outputs()] == [("PWM2", (0.25, round(1000 * S / PCLK_HZ)))]
+    assert [(n, p) for _t, n, p in mcu.take_outputs()] == [
+        ("PWM2", (0.25, round(1000 * S / PCLK_HZ)))
+    ]
     r.PWMMR2 = 500
     mcu.run_until(2 * MS)
     assert mcu.take_outputs() == []  # not latched yet
@@ -146,7 +152,9 @@ def test_pwm_latched_duty_and_period_output():
     mcu.run_until(3 * MS)
     out = mcu.take_outputs()
     assert [p for _t, _n, p in out] == [(0.5, round(1000 * S / PCLK_HZ))]
-    assert 0 < out[0][0] - t0 <= round(1000 * S / PCLK_HZ) + 1  # at the next period start
+    assert (
+        0 < out[0][0] - t0 <= round(1000 * S / PCLK_HZ) + 1
+    )  # at the next period start
 
 
 def test_watchdog_feed_keeps_alive_and_timeout_resets():

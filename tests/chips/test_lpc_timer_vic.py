@@ -2,7 +2,7 @@
 
 from robocon.chips.lpc213x import vic
 from robocon.chips.lpc213x.chip import PCLK_HZ, Lpc2131
-from robocon.units import MS, S, US
+from robocon.units import MS, US, S
 
 
 def test_superloop_polling_timer_flag_wakes_at_each_match():
@@ -111,8 +111,11 @@ def test_default_vector_for_non_vectored_channel():
     chip = Lpc2131("t")
     r, mcu = chip.regs, chip.mcu
     hits = []
-    r.VICDefVectAddr = lambda: (hits.append(mcu.now), setattr(r, "VICSoftIntClear", 1 << 3),
-                                setattr(r, "VICVectAddr", 0))
+    r.VICDefVectAddr = lambda: (
+        hits.append(mcu.now),
+        setattr(r, "VICSoftIntClear", 1 << 3),
+        setattr(r, "VICVectAddr", 0),
+    )
     r.VICIntEnable = 1 << 3
     r.VICSoftInt = 1 << 3
     mcu.after(10, lambda _a: None)
@@ -128,7 +131,7 @@ def _eint_chip():
 
 
 def test_extint_edge_mode_latches_one_edge():
-    chip, r, mcu = _eint_chip()
+    _chip, r, mcu = _eint_chip()
     r.EXTMODE = 1  # edge
     r.EXTPOLAR = 0  # falling
     hits = []
@@ -149,7 +152,7 @@ def test_extint_edge_mode_latches_one_edge():
 
 
 def test_extint_level_mode_holds_while_level_holds():
-    chip, r, mcu = _eint_chip()
+    _chip, r, mcu = _eint_chip()
     r.EXTMODE = 0  # level, active low
     mcu.deliver(1000, "P0.16", 0)
     mcu.run_until(2000)

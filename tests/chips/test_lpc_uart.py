@@ -24,14 +24,14 @@ def _uart(fcr=0x07):
 
 
 def test_cfg_is_announced_once_when_dlab_closes():
-    chip, r, mcu = _uart()
+    _chip, r, mcu = _uart()
     assert [p for _t, _n, p in mcu.take_outputs()] == [("cfg", 115200, 0x03)]
     r.U0LCR = 0x03
     assert mcu.take_outputs() == []
 
 
 def test_back_to_back_thr_writes_are_one_frame_time_apart():
-    chip, r, mcu = _uart()
+    _chip, r, mcu = _uart()
     mcu.take_outputs()
     for b in b"abc":
         r.U0THR = b
@@ -43,7 +43,7 @@ def test_back_to_back_thr_writes_are_one_frame_time_apart():
 
 
 def test_thre_and_temt_sequencing():
-    chip, r, mcu = _uart()
+    _chip, r, mcu = _uart()
     for b in b"xyz":
         r.U0THR = b
     assert r.U0LSR & 0x60 == 0
@@ -56,7 +56,7 @@ def test_thre_and_temt_sequencing():
 
 
 def test_thre_interrupt_when_fifo_that_held_two_empties_and_iir_read_clears_it():
-    chip, r, mcu = _uart()
+    _chip, r, mcu = _uart()
     r.U0IER = 0x02
     assert r.U0IIR & 0x0F == 0x02  # enabling THRE with an empty THR raises it at once
     assert r.U0IIR & 0x0F == 0x01  # ... and reading IIR that reported it cleared it
@@ -71,7 +71,7 @@ def test_thre_interrupt_when_fifo_that_held_two_empties_and_iir_read_clears_it()
 
 @pytest.mark.parametrize("code,level", [(0, 1), (1, 4), (2, 8), (3, 14)])
 def test_rx_trigger_level_interrupt(code, level):
-    chip, r, mcu = _uart(fcr=0x01 | code << 6)
+    _chip, r, mcu = _uart(fcr=0x01 | code << 6)
     r.U0IER = 0x01
     for i in range(level):
         mcu.deliver((i + 1) * CHAR, "UART0", ("rx", 0x30 + i, 0))
@@ -85,7 +85,7 @@ def test_rx_trigger_level_interrupt(code, level):
 
 
 def test_character_timeout_after_four_character_times():
-    chip, r, mcu = _uart(fcr=0x81)  # trigger 8
+    _chip, r, mcu = _uart(fcr=0x81)  # trigger 8
     r.U0IER = 0x01
     mcu.deliver(1000, "UART0", ("rx", 0x41, 0))
     mcu.deliver(1000 + CHAR, "UART0", ("rx", 0x42, 0))
@@ -102,7 +102,7 @@ def test_character_timeout_after_four_character_times():
 
 
 def test_rx_overrun_and_framing_error_reported_at_fifo_top():
-    chip, r, mcu = _uart()
+    _chip, r, mcu = _uart()
     mcu.deliver(100, "UART0", ("rx", 0x00, LSR_FE))
     for i in range(16):
         mcu.deliver(200 + i, "UART0", ("rx", i, 0))
@@ -114,7 +114,7 @@ def test_rx_overrun_and_framing_error_reported_at_fifo_top():
 
 
 def test_rx_ignored_without_rxd_pin_function():
-    chip, r, mcu = _uart()
+    _chip, r, mcu = _uart()
     r.PINSEL0 = 0x01  # TxD0 only
     mcu.deliver(100, "UART0", ("rx", 0x55, 0))
     mcu.run_until(1000)

@@ -23,10 +23,11 @@ from robocon.chips.registers import build_register_file
 
 F_CPU_HZ = 16_000_000
 
-PORTS = (
-    [f"P{x}{n}" for x, w in PORT_WIDTH.items() for n in range(w)]
-    + ["USART0", "USART1", "SPI"]
-)
+PORTS = [f"P{x}{n}" for x, w in PORT_WIDTH.items() for n in range(w)] + [
+    "USART0",
+    "USART1",
+    "SPI",
+]
 
 
 class Atmega128:
@@ -37,14 +38,31 @@ class Atmega128:
         self.mcu = mcu = Mcu(name)
         self.interrupts = ic = AvrInterrupts(mcu)
         self.ports = {x: AvrPort(mcu, x) for x in PORT_WIDTH}
-        self.usart0 = Usart(mcu, ic, 0, f_cpu, (VECTORS["USART0_RX"], VECTORS["USART0_UDRE"],
-                                                 VECTORS["USART0_TX"]))
-        self.usart1 = Usart(mcu, ic, 1, f_cpu, (VECTORS["USART1_RX"], VECTORS["USART1_UDRE"],
-                                                 VECTORS["USART1_TX"]))
+        self.usart0 = Usart(
+            mcu,
+            ic,
+            0,
+            f_cpu,
+            (VECTORS["USART0_RX"], VECTORS["USART0_UDRE"], VECTORS["USART0_TX"]),
+        )
+        self.usart1 = Usart(
+            mcu,
+            ic,
+            1,
+            f_cpu,
+            (VECTORS["USART1_RX"], VECTORS["USART1_UDRE"], VECTORS["USART1_TX"]),
+        )
         self.spi = AvrSpi(mcu, ic, f_cpu, VECTORS["SPI_STC"])
-        self.timer0 = Timer0(mcu, ic, f_cpu, VECTORS["TIMER0_COMP"], VECTORS["TIMER0_OVF"])
-        tables = [ic.registers(), self.usart0.registers(), self.usart1.registers(),
-                  self.spi.registers(), self.timer0.registers()]
+        self.timer0 = Timer0(
+            mcu, ic, f_cpu, VECTORS["TIMER0_COMP"], VECTORS["TIMER0_OVF"]
+        )
+        tables = [
+            ic.registers(),
+            self.usart0.registers(),
+            self.usart1.registers(),
+            self.spi.registers(),
+            self.timer0.registers(),
+        ]
         tables += [p.registers() for p in self.ports.values()]
         self.regs = build_register_file(f"ATmega128_{name}", tables)
 

@@ -12,8 +12,19 @@ PORT_WIDTH = {"A": 8, "B": 8, "C": 8, "D": 8, "E": 8, "F": 8, "G": 5}
 
 
 class AvrPort:
-    __slots__ = ("mcu", "letter", "mask", "port", "ddr", "inp", "driven", "_drive", "_outmask",
-                 "_names", "_out_watch")
+    __slots__ = (
+        "_drive",
+        "_names",
+        "_out_watch",
+        "_outmask",
+        "ddr",
+        "driven",
+        "inp",
+        "letter",
+        "mask",
+        "mcu",
+        "port",
+    )
 
     def __init__(self, mcu, letter: str):
         self.mcu = mcu

@@ -15,19 +15,46 @@ __bad_interrupt jumps to reset).
 from robocon.chips.core import FirmwareFault
 
 VECTORS = {
-    "INT0": 2, "INT1": 3, "INT2": 4, "INT3": 5, "INT4": 6, "INT5": 7, "INT6": 8, "INT7": 9,
-    "TIMER2_COMP": 10, "TIMER2_OVF": 11, "TIMER1_CAPT": 12, "TIMER1_COMPA": 13,
-    "TIMER1_COMPB": 14, "TIMER1_OVF": 15, "TIMER0_COMP": 16, "TIMER0_OVF": 17,
-    "SPI_STC": 18, "USART0_RX": 19, "USART0_UDRE": 20, "USART0_TX": 21, "ADC": 22,
-    "EE_READY": 23, "ANALOG_COMP": 24, "TIMER1_COMPC": 25, "TIMER3_CAPT": 26,
-    "TIMER3_COMPA": 27, "TIMER3_COMPB": 28, "TIMER3_COMPC": 29, "TIMER3_OVF": 30,
-    "USART1_RX": 31, "USART1_UDRE": 32, "USART1_TX": 33, "TWI": 34, "SPM_READY": 35,
+    "INT0": 2,
+    "INT1": 3,
+    "INT2": 4,
+    "INT3": 5,
+    "INT4": 6,
+    "INT5": 7,
+    "INT6": 8,
+    "INT7": 9,
+    "TIMER2_COMP": 10,
+    "TIMER2_OVF": 11,
+    "TIMER1_CAPT": 12,
+    "TIMER1_COMPA": 13,
+    "TIMER1_COMPB": 14,
+    "TIMER1_OVF": 15,
+    "TIMER0_COMP": 16,
+    "TIMER0_OVF": 17,
+    "SPI_STC": 18,
+    "USART0_RX": 19,
+    "USART0_UDRE": 20,
+    "USART0_TX": 21,
+    "ADC": 22,
+    "EE_READY": 23,
+    "ANALOG_COMP": 24,
+    "TIMER1_COMPC": 25,
+    "TIMER3_CAPT": 26,
+    "TIMER3_COMPA": 27,
+    "TIMER3_COMPB": 28,
+    "TIMER3_COMPC": 29,
+    "TIMER3_OVF": 30,
+    "USART1_RX": 31,
+    "USART1_UDRE": 32,
+    "USART1_TX": 33,
+    "TWI": 34,
+    "SPM_READY": 35,
 }
 SREG_I = 0x80
 
 
 class AvrInterrupts:
-    __slots__ = ("mcu", "pending", "i_bit", "handlers", "acks", "sreg_low")
+    __slots__ = ("acks", "handlers", "i_bit", "mcu", "pending", "sreg_low")
 
     def __init__(self, mcu):
         self.mcu = mcu
@@ -36,7 +63,9 @@ class AvrInterrupts:
         self.i_bit = False
         self.handlers: list = [None] * 36
         self.acks: list = [None] * 36
-        self.sreg_low = 0  # SREG's other flags, stored for firmware that saves/restores it
+        self.sreg_low = (
+            0  # SREG's other flags, stored for firmware that saves/restores it
+        )
 
     def set_line(self, bit: int) -> None:
         self.pending |= bit
@@ -64,7 +93,9 @@ class AvrInterrupts:
         handler = self.handlers[vector]
         if handler is None:
             name = next(n for n, v in VECTORS.items() if v == vector)
-            raise FirmwareFault(f"{self.mcu.name}: interrupt {name} pending with no handler")
+            raise FirmwareFault(
+                f"{self.mcu.name}: interrupt {name} pending with no handler"
+            )
         ack = self.acks[vector]
         if ack is not None:
             ack()
@@ -72,6 +103,8 @@ class AvrInterrupts:
 
     def registers(self) -> dict:
         return {
-            "SREG": (lambda: (SREG_I if self.i_bit else 0) | self.sreg_low,
-                     lambda v: (setattr(self, "sreg_low", v & 0x7F), self.set_i(v & SREG_I))),
+            "SREG": (
+                lambda: (SREG_I if self.i_bit else 0) | self.sreg_low,
+                lambda v: (setattr(self, "sreg_low", v & 0x7F), self.set_i(v & SREG_I)),
+            ),
         }

@@ -26,8 +26,20 @@ def _reverse8(v: int) -> int:
 
 
 class AvrSpi:
-    __slots__ = ("mcu", "ic", "f_cpu", "endpoint", "spcr", "spsr", "rx", "busy", "_armed",
-                 "_bit", "_cfg", "port")
+    __slots__ = (
+        "_armed",
+        "_bit",
+        "_cfg",
+        "busy",
+        "endpoint",
+        "f_cpu",
+        "ic",
+        "mcu",
+        "port",
+        "rx",
+        "spcr",
+        "spsr",
+    )
 
     def __init__(self, mcu, ic, f_cpu: int, vector: int, port: str = "SPI"):
         self.mcu = mcu
@@ -107,7 +119,11 @@ class AvrSpi:
         if self.spcr & DORD:
             miso = _reverse8(miso)
         self.busy = True
-        self.mcu.at(self.mcu.now + (8 * div * S + self.f_cpu // 2) // self.f_cpu, self._done, miso)
+        self.mcu.at(
+            self.mcu.now + (8 * div * S + self.f_cpu // 2) // self.f_cpu,
+            self._done,
+            miso,
+        )
 
     def _done(self, miso) -> None:
         self.busy = False

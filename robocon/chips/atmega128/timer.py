@@ -21,8 +21,20 @@ WGM01, WGM00 = 0x08, 0x40
 
 
 class Timer0:
-    __slots__ = ("mcu", "ic", "f_cpu", "tccr", "ocr", "timsk", "tifr", "k0", "tc0", "_ev",
-                 "_comp_bit", "_ovf_bit")
+    __slots__ = (
+        "_comp_bit",
+        "_ev",
+        "_ovf_bit",
+        "f_cpu",
+        "ic",
+        "k0",
+        "mcu",
+        "ocr",
+        "tc0",
+        "tccr",
+        "tifr",
+        "timsk",
+    )
 
     def __init__(self, mcu, ic, f_cpu: int, comp_vector: int, ovf_vector: int):
         self.mcu = mcu

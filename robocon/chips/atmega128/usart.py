@@ -28,9 +28,31 @@ RX_DEPTH = 3  # two-level receive buffer + the receive shift register
 
 
 class Usart:
-    __slots__ = ("mcu", "ic", "port", "f_cpu", "n", "ucsra", "ucsrb", "ucsrc", "ubrr", "ubrrh",
-                 "baud", "lcr", "frame_ns", "_cfg", "rx", "dor", "tx_buf", "tx_busy", "txc",
-                 "_rx_bit", "_udre_bit", "_tx_bit", "_rbr")
+    __slots__ = (
+        "_cfg",
+        "_rbr",
+        "_rx_bit",
+        "_tx_bit",
+        "_udre_bit",
+        "baud",
+        "dor",
+        "f_cpu",
+        "frame_ns",
+        "ic",
+        "lcr",
+        "mcu",
+        "n",
+        "port",
+        "rx",
+        "tx_buf",
+        "tx_busy",
+        "txc",
+        "ubrr",
+        "ubrrh",
+        "ucsra",
+        "ucsrb",
+        "ucsrc",
+    )
 
     def __init__(self, mcu, ic, n: int, f_cpu: int, vectors: tuple[int, int, int]):
         self.mcu = mcu
@@ -104,7 +126,10 @@ class Usart:
             self.dor = True
             return
         flags = payload[2]
-        self.rx.append(payload[1] | ((FE if flags & LSR_FE else 0) | (UPE if flags & LSR_PE else 0)) << 8)
+        self.rx.append(
+            payload[1]
+            | ((FE if flags & LSR_FE else 0) | (UPE if flags & LSR_PE else 0)) << 8
+        )
         if self.ucsrb & RXCIE:
             self.ic.set_line(self._rx_bit)
 

@@ -62,19 +62,36 @@ class Lpc213x:
         self.extint = ExtInt(v, self.gpio0, self.pinsel)
         self.timer0 = Timer(mcu, v, 0, vic_channels.TIMER0, pclk)
         self.timer1 = Timer(mcu, v, 1, vic_channels.TIMER1, pclk)
-        self.uart0 = Uart(mcu, v, vic_channels.UART0, pclk, "UART0", "U0", self.pinsel, (TXD0, RXD0))
-        self.uart1 = Uart(mcu, v, vic_channels.UART1, pclk, "UART1", "U1", self.pinsel, (TXD1, RXD1))
+        self.uart0 = Uart(
+            mcu, v, vic_channels.UART0, pclk, "UART0", "U0", self.pinsel, (TXD0, RXD0)
+        )
+        self.uart1 = Uart(
+            mcu, v, vic_channels.UART1, pclk, "UART1", "U1", self.pinsel, (TXD1, RXD1)
+        )
         self.spi0 = Spi0(mcu, v, vic_channels.SPI0, pclk, self.pinsel, self.gpio0)
         self.ssp = Ssp(mcu, v, vic_channels.SSP, pclk)
         self.pwm = Pwm(mcu, v, vic_channels.PWM0, pclk, self.pinsel)
         self.wdt = Watchdog(mcu, v, vic_channels.WDT, pclk, self._reset)
-        self.regs = build_register_file(f"{self.part}_{name}", [
-            self.sysctl.registers(), self.pinsel.registers(), v.registers(), self.gpio0.registers(legacy_aliases=True),
-            self.gpio1.registers(), self.extint.registers(), self.timer0.registers(),
-            self.timer1.registers(), self.uart0.registers(), self.uart1.registers(),
-            self.uart1.modem_registers(), self.spi0.registers(), self.ssp.registers(),
-            self.pwm.registers(), self.wdt.registers(),
-        ])
+        self.regs = build_register_file(
+            f"{self.part}_{name}",
+            [
+                self.sysctl.registers(),
+                self.pinsel.registers(),
+                v.registers(),
+                self.gpio0.registers(legacy_aliases=True),
+                self.gpio1.registers(),
+                self.extint.registers(),
+                self.timer0.registers(),
+                self.timer1.registers(),
+                self.uart0.registers(),
+                self.uart1.registers(),
+                self.uart1.modem_registers(),
+                self.spi0.registers(),
+                self.ssp.registers(),
+                self.pwm.registers(),
+                self.wdt.registers(),
+            ],
+        )
 
     def _reset(self) -> None:
         if self.on_reset is not None:

@@ -15,7 +15,7 @@ _CHANNEL_BITS = (1 << vic.EINT0, 1 << vic.EINT1, 1 << vic.EINT2, 1 << vic.EINT3)
 
 
 class ExtInt:
-    __slots__ = ("vic", "gpio", "pinsel", "flags", "mode", "polar", "wake", "_pin_of")
+    __slots__ = ("_pin_of", "flags", "gpio", "mode", "pinsel", "polar", "vic", "wake")
 
     def __init__(self, vic_, gpio, pinsel):
         self.vic = vic_

@@ -14,8 +14,21 @@ output level change (a local SPI slave's SSEL), and ``level(pin)`` reads a pin.
 
 
 class GpioPort:
-    __slots__ = ("mcu", "n", "out", "dir", "inp", "_gpio", "_drive", "_outmask",
-                 "_names", "_in_watch", "_out_watch", "_pinsel", "_valid")
+    __slots__ = (
+        "_drive",
+        "_gpio",
+        "_in_watch",
+        "_names",
+        "_out_watch",
+        "_outmask",
+        "_pinsel",
+        "_valid",
+        "dir",
+        "inp",
+        "mcu",
+        "n",
+        "out",
+    )
 
     def __init__(self, mcu, n: int, pinsel=None, valid: int = 0xFFFFFFFF):
         self.mcu = mcu
@@ -33,7 +46,9 @@ class GpioPort:
         self._out_watch: dict[int, list] = {}
         for pin in range(32):
             if valid >> pin & 1:
-                mcu.add_port(self._names[pin], lambda level, pin=pin: self.drive(pin, level))
+                mcu.add_port(
+                    self._names[pin], lambda level, pin=pin: self.drive(pin, level)
+                )
         if pinsel is not None:
             pinsel.watch(self._pinsel_changed)
 
@@ -111,7 +126,12 @@ class GpioPort:
         iset = (lambda: self.out, self._w_set)
         iclr = (None, self._w_clr)
         idir = (lambda: self.dir, self._w_dir)
-        table = {f"IO{n}PIN": pin, f"IO{n}SET": iset, f"IO{n}CLR": iclr, f"IO{n}DIR": idir}
+        table = {
+            f"IO{n}PIN": pin,
+            f"IO{n}SET": iset,
+            f"IO{n}CLR": iclr,
+            f"IO{n}DIR": idir,
+        }
         if legacy_aliases:  # UM10120's older single-port names for port 0
             table.update({"IOPIN": pin, "IOSET": iset, "IOCLR": iclr, "IODIR": idir})
         return table

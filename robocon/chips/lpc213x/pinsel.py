@@ -14,12 +14,21 @@ RXD1 = (9, 1)
 SSEL0 = (7, 1)
 PWM_PINS = {1: (0, 2), 2: (7, 2), 3: (1, 2), 4: (8, 2), 5: (21, 1), 6: (9, 2)}
 #: EINT pin options: pin -> (PINSEL code, EINT number)
-EINT_PINS = {1: (3, 0), 16: (1, 0), 3: (3, 1), 14: (2, 1), 7: (3, 2), 15: (2, 2),
-             9: (3, 3), 20: (3, 3), 30: (2, 3)}
+EINT_PINS = {
+    1: (3, 0),
+    16: (1, 0),
+    3: (3, 1),
+    14: (2, 1),
+    7: (3, 2),
+    15: (2, 2),
+    9: (3, 3),
+    20: (3, 3),
+    30: (2, 3),
+}
 
 
 class PinConnect:
-    __slots__ = ("sel", "pinsel2", "_watchers")
+    __slots__ = ("_watchers", "pinsel2", "sel")
 
     def __init__(self):
         self.sel = 0  # PINSEL1 << 32 | PINSEL0: two bits for each P0 pin
@@ -50,9 +59,13 @@ class PinConnect:
 
     def registers(self) -> dict:
         return {
-            "PINSEL0": (lambda: self.sel & 0xFFFFFFFF,
-                        lambda v: self._set((self.sel & ~0xFFFFFFFF) | (v & 0xFFFFFFFF))),
-            "PINSEL1": (lambda: self.sel >> 32,
-                        lambda v: self._set((self.sel & 0xFFFFFFFF) | ((v & 0xFFFFFFFF) << 32))),
+            "PINSEL0": (
+                lambda: self.sel & 0xFFFFFFFF,
+                lambda v: self._set((self.sel & ~0xFFFFFFFF) | (v & 0xFFFFFFFF)),
+            ),
+            "PINSEL1": (
+                lambda: self.sel >> 32,
+                lambda v: self._set((self.sel & 0xFFFFFFFF) | ((v & 0xFFFFFFFF) << 32)),
+            ),
             "PINSEL2": (lambda: self.pinsel2, lambda v: setattr(self, "pinsel2", v)),
         }

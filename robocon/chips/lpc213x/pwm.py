@@ -23,7 +23,7 @@ PWM_ENABLE = 0x08
 
 
 class Pwm(MatchCounter):
-    __slots__ = ("pinsel", "pwm_mode", "pcr", "ler", "shadow", "_last", "_names")
+    __slots__ = ("_last", "_names", "ler", "pcr", "pinsel", "pwm_mode", "shadow")
 
     def __init__(self, mcu, vic, channel: int, pclk_hz: int, pinsel=None):
         super().__init__(mcu, vic, channel, pclk_hz, (1, 2, 4, 8, 0x100, 0x200, 0x400))
@@ -55,10 +55,15 @@ class Pwm(MatchCounter):
         period = round(period_ticks * (self.pr + 1) * S / self.pclk)
         for n in range(1, 7):
             last = self._last[n]
-            if (running and self.pcr >> (8 + n) & 1
-                    and (self.pinsel is None or self.pinsel.selected(PWM_PINS[n]))):
+            if (
+                running
+                and self.pcr >> (8 + n) & 1
+                and (self.pinsel is None or self.pinsel.selected(PWM_PINS[n]))
+            ):
                 high = min(mr[n], period_ticks)
-                low = min(mr[n - 1], period_ticks) if n >= 2 and self.pcr >> n & 1 else 0
+                low = (
+                    min(mr[n - 1], period_ticks) if n >= 2 and self.pcr >> n & 1 else 0
+                )
                 state = (max(high - low, 0) / period_ticks, period)
             else:
                 state = (0.0, last[1])
@@ -93,7 +98,10 @@ class Pwm(MatchCounter):
     def registers(self) -> dict:
         table = {
             "PWMIR": (lambda: self.ir, self.write_ir),
-            "PWMTCR": (lambda: self.tcr() | (PWM_ENABLE if self.pwm_mode else 0), self._w_tcr),
+            "PWMTCR": (
+                lambda: self.tcr() | (PWM_ENABLE if self.pwm_mode else 0),
+                self._w_tcr,
+            ),
             "PWMTC": (lambda: self.counts()[0], self.write_tc),
             "PWMPR": (lambda: self.pr, self._w_pr),
             "PWMPC": (lambda: self.counts()[1], self.write_pc),
@@ -102,5 +110,8 @@ class Pwm(MatchCounter):
             "PWMLER": (lambda: self.ler, self._w_ler),
         }
         for i in range(7):
-            table[f"PWMMR{i}"] = (lambda i=i: self.mr[i], lambda v, i=i: self._w_mr(i, v))
+            table[f"PWMMR{i}"] = (
+                lambda i=i: self.mr[i],
+                lambda v, i=i: self._w_mr(i, v),
+            )
         return table

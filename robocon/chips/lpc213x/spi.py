@@ -32,8 +32,24 @@ def _reverse(v: int, bits: int) -> int:
 
 
 class Spi0:
-    __slots__ = ("mcu", "vic", "line", "pclk", "pinsel", "gpio", "endpoint", "spcr", "spsr",
-                 "spccr", "spint", "rx", "busy", "_armed", "_bits", "_mode")
+    __slots__ = (
+        "_armed",
+        "_bits",
+        "_mode",
+        "busy",
+        "endpoint",
+        "gpio",
+        "line",
+        "mcu",
+        "pclk",
+        "pinsel",
+        "rx",
+        "spccr",
+        "spcr",
+        "spint",
+        "spsr",
+        "vic",
+    )
 
     def __init__(self, mcu, vic, channel: int, pclk_hz, pinsel=None, gpio=None):
         self.mcu = mcu
@@ -89,24 +105,36 @@ class Spi0:
             self.spsr |= WCOL
             self._flag()
             return
-        if self.pinsel is not None and self.pinsel.selected(SSEL0) and not self.gpio.level(SSEL0[0]):
+        if (
+            self.pinsel is not None
+            and self.pinsel.selected(SSEL0)
+            and not self.gpio.level(SSEL0[0])
+        ):
             self.spsr |= MODF
             self.spcr &= ~MSTR
             return
         div = self.spccr
         if div < 8 or div & 1:
-            raise FirmwareFault(f"{self.mcu.name}: S0SPCCR={div}, must be even and >= 8")
+            raise FirmwareFault(
+                f"{self.mcu.name}: S0SPCCR={div}, must be even and >= 8"
+            )
         bits = self._bits
         mosi = v & ((1 << bits) - 1)
         lsbf = self.spcr & LSBF
         if lsbf:
             mosi = _reverse(mosi, bits)
         hz = self.pclk / div
-        miso = self.endpoint.transfer(mosi, bits, self._mode, hz) if self.endpoint else 0
+        miso = (
+            self.endpoint.transfer(mosi, bits, self._mode, hz) if self.endpoint else 0
+        )
         if lsbf:
             miso = _reverse(miso, bits)
         self.busy = True
-        self.mcu.at(self.mcu.now + (bits * div * S + self.pclk // 2) // self.pclk, self._done, miso)
+        self.mcu.at(
+            self.mcu.now + (bits * div * S + self.pclk // 2) // self.pclk,
+            self._done,
+            miso,
+        )
 
     def _done(self, miso) -> None:
         self.busy = False

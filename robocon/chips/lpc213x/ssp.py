@@ -36,9 +36,32 @@ RORIM, RTIM, RXIM, TXIM = 0x01, 0x02, 0x04, 0x08
 
 
 class Ssp:
-    __slots__ = ("mcu", "vic", "line", "pclk", "port", "endpoint", "cr0", "cr1", "cpsr", "imsc",
-                 "ror", "rt", "tx", "rx", "busy", "bits", "mode", "frame_ns", "hz", "_cfg",
-                 "rx_last", "_rt_ev", "_line", "_rbr")
+    __slots__ = (
+        "_cfg",
+        "_line",
+        "_rbr",
+        "_rt_ev",
+        "bits",
+        "busy",
+        "cpsr",
+        "cr0",
+        "cr1",
+        "endpoint",
+        "frame_ns",
+        "hz",
+        "imsc",
+        "line",
+        "mcu",
+        "mode",
+        "pclk",
+        "port",
+        "ror",
+        "rt",
+        "rx",
+        "rx_last",
+        "tx",
+        "vic",
+    )
 
     def __init__(self, mcu, vic, channel: int, pclk_hz, port: str = "SSP"):
         self.mcu = mcu
@@ -79,8 +102,12 @@ class Ssp:
 
     # -- interrupts ----------------------------------------------------------------
     def _ris(self) -> int:
-        return ((RORIM if self.ror else 0) | (RTIM if self.rt else 0)
-                | (RXIM if len(self.rx) >= HALF else 0) | (TXIM if len(self.tx) <= HALF else 0))
+        return (
+            (RORIM if self.ror else 0)
+            | (RTIM if self.rt else 0)
+            | (RXIM if len(self.rx) >= HALF else 0)
+            | (TXIM if len(self.tx) <= HALF else 0)
+        )
 
     def _update_irq(self) -> None:
         ip = (self._ris() & self.imsc) != 0
@@ -166,9 +193,13 @@ class Ssp:
 
     def _r_sr(self):
         tx, rx = self.tx, self.rx
-        return ((SR_TFE if not tx else 0) | (SR_TNF if len(tx) < FIFO_DEPTH else 0)
-                | (SR_RNE if rx else 0) | (SR_RFF if len(rx) >= FIFO_DEPTH else 0)
-                | (SR_BSY if self.busy or (tx and self.cr1 & CR1_SSE) else 0))
+        return (
+            (SR_TFE if not tx else 0)
+            | (SR_TNF if len(tx) < FIFO_DEPTH else 0)
+            | (SR_RNE if rx else 0)
+            | (SR_RFF if len(rx) >= FIFO_DEPTH else 0)
+            | (SR_BSY if self.busy or (tx and self.cr1 & CR1_SSE) else 0)
+        )
 
     def _w_cr0(self, v):
         self.cr0 = v & 0xFFFF

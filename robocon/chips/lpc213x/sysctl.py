@@ -12,7 +12,17 @@ PLOCK = 0x400
 
 
 class SystemControl:
-    __slots__ = ("pllcon", "pllcfg", "_con", "_cfg", "_aa", "vpbdiv", "mamcr", "mamtim", "scs")
+    __slots__ = (
+        "_aa",
+        "_cfg",
+        "_con",
+        "mamcr",
+        "mamtim",
+        "pllcfg",
+        "pllcon",
+        "scs",
+        "vpbdiv",
+    )
 
     def __init__(self):
         self.pllcon = self.pllcfg = 0  # as written
@@ -37,7 +47,10 @@ class SystemControl:
 
     def registers(self) -> dict:
         def store(name, mask):
-            return (lambda: getattr(self, name), lambda v: setattr(self, name, v & mask))
+            return (
+                lambda: getattr(self, name),
+                lambda v: setattr(self, name, v & mask),
+            )
 
         return {
             "PLLCON": store("pllcon", 0x03),

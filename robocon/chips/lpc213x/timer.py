@@ -27,9 +27,30 @@ TCR_ENABLE, TCR_RESET = 1, 2
 class MatchCounter:
     """TC, PC, PR, match registers and MCR of an LPC213x timer or the PWM."""
 
-    __slots__ = ("mcu", "vic", "line", "pclk", "n", "irbit", "pr", "tc0", "pc0", "e0",
-                 "running", "in_reset", "counting", "mr", "mcr", "ir", "intmask", "wrap",
-                 "_ev", "_ev_edge", "_skipped", "emr")
+    __slots__ = (
+        "_ev",
+        "_ev_edge",
+        "_skipped",
+        "counting",
+        "e0",
+        "emr",
+        "in_reset",
+        "intmask",
+        "ir",
+        "irbit",
+        "line",
+        "mcr",
+        "mcu",
+        "mr",
+        "n",
+        "pc0",
+        "pclk",
+        "pr",
+        "running",
+        "tc0",
+        "vic",
+        "wrap",
+    )
 
     def __init__(self, mcu, vic, channel: int, pclk_hz: int, irbits: tuple):
         self.mcu = mcu
@@ -99,11 +120,19 @@ class MatchCounter:
         wrap = _WRAP
         first_reset = None
         for i in range(self.n):
-            if mcr >> (3 * i) & MR_RESET and mr[i] >= tc0 and (first_reset is None or mr[i] < mr[first_reset]):
+            if (
+                mcr >> (3 * i) & MR_RESET
+                and mr[i] >= tc0
+                and (first_reset is None or mr[i] < mr[first_reset])
+            ):
                 first_reset = i
         if first_reset is not None:
             i = first_reset
-            if (mcr >> (3 * i) & 7) == MR_RESET and ir & self.irbit[i] and not self.extra_need(i):
+            if (
+                (mcr >> (3 * i) & 7) == MR_RESET
+                and ir & self.irbit[i]
+                and not self.extra_need(i)
+            ):
                 wrap = mr[i] + 1
         self.wrap = wrap
         length = self.pr + 1
@@ -114,8 +143,12 @@ class MatchCounter:
             m = mr[i]
             if m >= wrap:
                 continue
-            if not (action & (MR_INT | MR_STOP) or not ir & self.irbit[i] or self.extra_need(i)
-                    or (action & MR_RESET and wrap == _WRAP)):
+            if not (
+                action & (MR_INT | MR_STOP)
+                or not ir & self.irbit[i]
+                or self.extra_need(i)
+                or (action & MR_RESET and wrap == _WRAP)
+            ):
                 self._skipped |= self.irbit[i]
                 continue
             edge = self.e0 + ((m - tc0) % wrap + 1) * length - self.pc0
@@ -139,8 +172,11 @@ class MatchCounter:
                 emc = self.emr >> (4 + 2 * i) & 3
                 if emc and i < 4:
                     bit = 1 << i
-                    self.emr = (self.emr & ~bit) if emc == 1 else (
-                        (self.emr | bit) if emc == 2 else self.emr ^ bit)
+                    self.emr = (
+                        (self.emr & ~bit)
+                        if emc == 1
+                        else ((self.emr | bit) if emc == 2 else self.emr ^ bit)
+                    )
         self.ir |= hit
         if actions & MR_RESET:
             self.tc0 = 0
@@ -218,7 +254,7 @@ class MatchCounter:
 class Timer(MatchCounter):
     """TIMERn with registers TnIR, TnTCR, TnTC, TnPR, TnPC, TnMCR, TnMR0-3, ..."""
 
-    __slots__ = ("index", "ctcr", "ccr")
+    __slots__ = ("ccr", "ctcr", "index")
 
     def __init__(self, mcu, vic, index: int, channel: int, pclk_hz: int):
         super().__init__(mcu, vic, channel, pclk_hz, (1, 2, 4, 8))
@@ -246,6 +282,9 @@ class Timer(MatchCounter):
             f"{p}CCR": (lambda: self.ccr, lambda v: setattr(self, "ccr", v & 0xFFF)),
         }
         for i in range(4):
-            table[f"{p}MR{i}"] = (lambda i=i: self.mr[i], lambda v, i=i: self.write_mr(i, v))
+            table[f"{p}MR{i}"] = (
+                lambda i=i: self.mr[i],
+                lambda v, i=i: self.write_mr(i, v),
+            )
             table[f"{p}CR{i}"] = (lambda: 0, None)
         return table

@@ -47,15 +47,54 @@ CTI_CHARS = 4
 
 class Uart:
     __slots__ = (
-        "mcu", "vic", "line", "port", "prefix", "pclk", "pinsel", "txd", "rxd",
-        "dll", "dlm", "lcr", "ier", "fifo_en", "scr", "mcr",
-        "baud", "fmt", "frame_ns", "stop_ns", "_cfg",
-        "rx", "rx_cap", "trigger", "oe", "err_count", "rx_last", "cti_ip", "_cti_ev", "_rbr",
-        "tx", "tx_busy", "thre_ip", "held_two", "_line",
+        "_cfg",
+        "_cti_ev",
+        "_line",
+        "_rbr",
+        "baud",
+        "cti_ip",
+        "dll",
+        "dlm",
+        "err_count",
+        "fifo_en",
+        "fmt",
+        "frame_ns",
+        "held_two",
+        "ier",
+        "lcr",
+        "line",
+        "mcr",
+        "mcu",
+        "oe",
+        "pclk",
+        "pinsel",
+        "port",
+        "prefix",
+        "rx",
+        "rx_cap",
+        "rx_last",
+        "rxd",
+        "scr",
+        "stop_ns",
+        "thre_ip",
+        "trigger",
+        "tx",
+        "tx_busy",
+        "txd",
+        "vic",
     )
 
-    def __init__(self, mcu, vic, channel: int, pclk_hz, port: str, prefix: str,
-                 pinsel=None, pins=None):
+    def __init__(
+        self,
+        mcu,
+        vic,
+        channel: int,
+        pclk_hz,
+        port: str,
+        prefix: str,
+        pinsel=None,
+        pins=None,
+    ):
         self.mcu = mcu
         self.vic = vic
         self.line = 1 << channel
@@ -125,7 +164,9 @@ class Uart:
         self.rx_last = self.mcu.now
         self.cti_ip = False
         if self._cti_ev is None and self.fifo_en:
-            self._cti_ev = self.mcu.at(self.rx_last + CTI_CHARS * self.frame_ns, self._cti_check)
+            self._cti_ev = self.mcu.at(
+                self.rx_last + CTI_CHARS * self.frame_ns, self._cti_check
+            )
         self._update_irq()
 
     def _cti_check(self, _arg) -> None:
@@ -150,7 +191,9 @@ class Uart:
             self.rx_last = self.mcu.now
             self.cti_ip = False
             if rx and self._cti_ev is None and self.fifo_en:
-                self._cti_ev = self.mcu.at(self.rx_last + CTI_CHARS * self.frame_ns, self._cti_check)
+                self._cti_ev = self.mcu.at(
+                    self.rx_last + CTI_CHARS * self.frame_ns, self._cti_check
+                )
             self._update_irq()
         return self._rbr
 
@@ -176,7 +219,9 @@ class Uart:
                 self.thre_ip = True
                 self._update_irq()
             else:
-                self.mcu.at(self.mcu.now + self.frame_ns - self.stop_ns, self._thre_late)
+                self.mcu.at(
+                    self.mcu.now + self.frame_ns - self.stop_ns, self._thre_late
+                )
         self.held_two = False
 
     def _thre_late(self, _arg) -> None:
@@ -292,9 +337,13 @@ class Uart:
         reg1 = (self._r1, self._w1)
         iir = (self._r_iir, self._w_fcr)
         table = {
-            f"{p}RBR": reg0, f"{p}THR": reg0, f"{p}DLL": reg0,
-            f"{p}IER": reg1, f"{p}DLM": reg1,
-            f"{p}IIR": iir, f"{p}FCR": iir,
+            f"{p}RBR": reg0,
+            f"{p}THR": reg0,
+            f"{p}DLL": reg0,
+            f"{p}IER": reg1,
+            f"{p}DLM": reg1,
+            f"{p}IIR": iir,
+            f"{p}FCR": iir,
             f"{p}LCR": (lambda: self.lcr, self._w_lcr),
             f"{p}LSR": (self._r_lsr, None),
             f"{p}SCR": (lambda: self.scr, lambda v: setattr(self, "scr", v & 0xFF)),

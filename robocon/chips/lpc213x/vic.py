@@ -47,8 +47,19 @@ _NONE = 17
 
 class Vic:
     __slots__ = (
-        "mcu", "raw", "soft", "enable", "select", "irq_mask", "vect_cntl",
-        "vect_addr", "def_addr", "_slots", "_vectored", "_in_service", "protection",
+        "_in_service",
+        "_slots",
+        "_vectored",
+        "def_addr",
+        "enable",
+        "irq_mask",
+        "mcu",
+        "protection",
+        "raw",
+        "select",
+        "soft",
+        "vect_addr",
+        "vect_cntl",
     )
 
     def __init__(self, mcu):
@@ -70,14 +81,20 @@ class Vic:
     # -- request lines (hot path) ---------------------------------------------
     def set_line(self, bit: int) -> None:
         self.raw |= bit
-        self.mcu.irq_pending = ((self.raw | self.soft) & self.enable & self.irq_mask) != 0
+        self.mcu.irq_pending = (
+            (self.raw | self.soft) & self.enable & self.irq_mask
+        ) != 0
 
     def clear_line(self, bit: int) -> None:
         self.raw &= ~bit
-        self.mcu.irq_pending = ((self.raw | self.soft) & self.enable & self.irq_mask) != 0
+        self.mcu.irq_pending = (
+            (self.raw | self.soft) & self.enable & self.irq_mask
+        ) != 0
 
     def _update(self) -> None:
-        self.mcu.irq_pending = ((self.raw | self.soft) & self.enable & self.irq_mask) != 0
+        self.mcu.irq_pending = (
+            (self.raw | self.soft) & self.enable & self.irq_mask
+        ) != 0
 
     # -- the core's side -------------------------------------------------------
     def dispatch(self):
@@ -154,8 +171,14 @@ class Vic:
 
     def registers(self) -> dict:
         table = {
-            "VICIRQStatus": (lambda: (self.raw | self.soft) & self.enable & self.irq_mask, None),
-            "VICFIQStatus": (lambda: (self.raw | self.soft) & self.enable & self.select, None),
+            "VICIRQStatus": (
+                lambda: (self.raw | self.soft) & self.enable & self.irq_mask,
+                None,
+            ),
+            "VICFIQStatus": (
+                lambda: (self.raw | self.soft) & self.enable & self.select,
+                None,
+            ),
             "VICRawIntr": (lambda: self.raw | self.soft, None),
             "VICIntSelect": (lambda: self.select, self._w_select),
             "VICIntEnable": (lambda: self.enable, self._w_enable),
@@ -173,6 +196,9 @@ class Vic:
             )
             table[f"VICVectCntl{n}"] = (
                 lambda n=n: self.vect_cntl[n],
-                lambda v, n=n: (self.vect_cntl.__setitem__(n, v & 0x3F), self._rebuild()),
+                lambda v, n=n: (
+                    self.vect_cntl.__setitem__(n, v & 0x3F),
+                    self._rebuild(),
+                ),
             )
         return table

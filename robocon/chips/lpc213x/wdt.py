@@ -15,8 +15,20 @@ WDEN, WDRESET, WDTOF, WDINT = 0x01, 0x02, 0x04, 0x08
 
 
 class Watchdog:
-    __slots__ = ("mcu", "vic", "line", "pclk", "reset_hook", "wdmod", "wdtc", "running",
-                 "_loaded", "_t_load", "_ev", "_aa")
+    __slots__ = (
+        "_aa",
+        "_ev",
+        "_loaded",
+        "_t_load",
+        "line",
+        "mcu",
+        "pclk",
+        "reset_hook",
+        "running",
+        "vic",
+        "wdmod",
+        "wdtc",
+    )
 
     def __init__(self, mcu, vic, channel: int, pclk_hz: int, reset_hook):
         self.mcu = mcu
@@ -42,7 +54,9 @@ class Watchdog:
         self._loaded = self.wdtc
         self._t_load = self.mcu.now
         self.mcu.cancel(self._ev)
-        self._ev = self.mcu.at(self.mcu.now + self._ticks_ns(self._loaded), self._timeout)
+        self._ev = self.mcu.at(
+            self.mcu.now + self._ticks_ns(self._loaded), self._timeout
+        )
 
     def _timeout(self, _arg=None) -> None:
         self._ev = None
@@ -77,12 +91,20 @@ class Watchdog:
     def _w_mod(self, v):
         # WDEN and WDRESET can only be set by software; WDTOF is cleared by writing 0
         keep = self.wdmod & (WDEN | WDRESET)
-        self.wdmod = keep | (v & (WDEN | WDRESET)) | (self.wdmod & WDINT) | (v & self.wdmod & WDTOF)
+        self.wdmod = (
+            keep
+            | (v & (WDEN | WDRESET))
+            | (self.wdmod & WDINT)
+            | (v & self.wdmod & WDTOF)
+        )
 
     def registers(self) -> dict:
         return {
             "WDMOD": (lambda: self.wdmod, self._w_mod),
-            "WDTC": (lambda: self.wdtc, lambda v: setattr(self, "wdtc", max(v & 0xFFFFFFFF, 0xFF))),
+            "WDTC": (
+                lambda: self.wdtc,
+                lambda v: setattr(self, "wdtc", max(v & 0xFFFFFFFF, 0xFF)),
+            ),
             "WDFEED": (None, self._w_feed),
             "WDTV": (self._r_tv, None),
         }
