@@ -162,6 +162,7 @@ def main(argv=None) -> int:
     from robocon.bus.capture import CaptureError
     from robocon.sim.match import ConfigError
     from robocon.sim.nodes import BoardFault
+    from robocon.sim.replay import ReplayError
     from robocon.sim.wiring import WiringError
 
     args = build_parser().parse_args(argv)
@@ -170,7 +171,7 @@ def main(argv=None) -> int:
     except BoardFault as exc:
         print(f"robocon: {exc} (see fault.log in the output folder)", file=sys.stderr)
         return EXIT_SIM_FAILED
-    except (ConfigError, WiringError, CaptureError, FileNotFoundError) as exc:
+    except (ConfigError, WiringError, CaptureError, ReplayError, FileNotFoundError) as exc:
         print(f"robocon: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT
     except KeyboardInterrupt:

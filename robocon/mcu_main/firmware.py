@@ -13,7 +13,7 @@ What runs where:
 """
 
 from robocon.chips.lpc213x import vic
-from robocon.chips.lpc213x.ssp import SSPSR_RNE
+from robocon.chips.lpc213x.ssp import SR_RNE
 from robocon.chips.lpc213x.uart import LSR_DR, LSR_TEMT, LSR_THRE
 from robocon.mcu_main.fls import Fls
 from robocon.mcu_main.motion import GoStraightLine
@@ -88,14 +88,14 @@ class MainFirmware:
         self.StartTimeout(NAV_FRAME_TIMEOUT_S)
         words = []
         while len(words) < nav_frame.WORDS:
-            yield lambda: r.SSPSR & SSPSR_RNE or r.T1IR & 0x01
-            if not r.SSPSR & SSPSR_RNE:
+            yield lambda: r.SSPSR & SR_RNE or r.T1IR & 0x01
+            if not r.SSPSR & SR_RNE:
                 break
             words.append(r.SSPDR)
         decoded = nav_frame.decode(words)
         if decoded is None:
             self.nav_errors += 1
-            while r.SSPSR & SSPSR_RNE:  # resynchronise on the next frame
+            while r.SSPSR & SR_RNE:  # resynchronise on the next frame
                 _ = r.SSPDR
         else:
             self.nav_frames += 1

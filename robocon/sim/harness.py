@@ -16,48 +16,15 @@ or straight on a port::
 from robocon.bus.link import make_link
 from robocon.bus.records import LOAD, SPI, WIRE, Record
 from robocon.sim import wiring as wiring_mod
-from robocon.sim.host import BoardHost, sensor_record
+from robocon.sim.host import BoardHost
 from robocon.sim.hub import Hub
 from robocon.sim.nodes import LocalNode
+from robocon.sim.playback import PlaybackNode, PlaybackWorld
 from robocon.units import MS, S, US
 
 
 class HarnessError(AssertionError):
     pass
-
-
-class _ScriptedWorld:
-    """Sensor samples a test queued, handed out when the hub steps past their time."""
-
-    def __init__(self):
-        self.queue: list = []
-
-    def step_to(self, t_ns: int) -> None:
-        pass
-
-    def take_samples(self) -> list:
-        return []
-
-    def due(self, t1: int) -> list:
-        now = [s for s in self.queue if s[0] < t1]
-        self.queue = [s for s in self.queue if s[0] >= t1]
-        return now
-
-
-class _ScriptedPeer:
-    """A hub node that emits the records a test queued for it, at their times."""
-
-    def __init__(self, name: str):
-        self.name = name
-        self.queue: list[Record] = []
-        self.received: list = []
-
-    def run(self, t1: int, deliveries):
-        self.received.extend(deliveries)
-        out = [r for r in self.queue if r.t_ns < t1]
-        self.queue = [r for r in self.queue if r.t_ns >= t1]
-        nxt = min((r.t_ns for r in self.queue), default=1 << 62)
-        return out, nxt
 
 
 class BoardHarness:
@@ -70,9 +37,9 @@ class BoardHarness:
         self.firmware = self.host.firmware
         self.regs = self.host.chip.regs
         self.records: list[Record] = []
-        self._world = _ScriptedWorld()
+        self._world = PlaybackWorld()
         others = [n for n in wiring_mod.node_names(self.wiring) if n != board]
-        self.peers = {name: _ScriptedPeer(name) for name in others}
+        self.peers = {name: PlaybackNode(name) for name in others}
         links = [make_link(spec, None, seed) for spec in self.wiring["links"]]
         self._node = LocalNode(board, self.host)
         self.hub = Hub([self._node], list(self.peers.values()), links, self._world, self, quantum_us * US)
@@ -104,9 +71,6 @@ class BoardHarness:
             self._step(self.hub.now + self.hub.quantum)
 
     def _step(self, t1: int) -> None:
-        for t, port, values in self._world.due(t1):
-            self.host.mcu.deliver(t, port, values)
-            self.records.append(sensor_record(t, self.board, port, values))
         self.hub.step(t1)
 
     # -- feeding ---------------------------------------------------------------------
@@ -115,20 +79,20 @@ class BoardHarness:
 
     def sample(self, port: str, values: tuple, t_ns: int | None = None) -> None:
         """Hand the board a sensor sample (as the world would) on a sensor port."""
-        self._world.queue.append((self._at(t_ns), self.board, port, tuple(values)))
+        self._world.add((self._at(t_ns), self.board, port, tuple(values)))
 
     def set_wire(self, link: str, level: int, t_ns: int | None = None) -> None:
         """Drive a wire link into this board, as its driving board would."""
         spec = self._link(link)
         node = spec["from"].partition(":")[0]
-        self._peer(node).queue.append(Record(self._at(t_ns), WIRE, link, node, 0, (level, "")))
+        self._peer(node).add(Record(self._at(t_ns), WIRE, link, node, 0, (level, "")))
 
     def load_spi(self, link: str, slave: str, words, t_ns: int | None = None, bits: int = 16, mode: int = 0) -> None:
         """A remote SPI slave loads ``words`` into its transmit FIFO."""
         t = self._at(t_ns)
         peer = self._peer(slave if slave in self.peers else self._slave_node(link, slave))
         for w in words:
-            peer.queue.append(Record(t, SPI, link, peer.name, LOAD, (0, w, slave, bits, mode)))
+            peer.add(Record(t, SPI, link, peer.name, LOAD, (0, w, slave, bits, mode)))
 
     def send_serial(self, link: str, node: str, data: bytes, t_ns: int | None = None, baud: int = 115200,
                     lcr: int = 0x03, kind: int | None = None) -> None:
@@ -140,10 +104,10 @@ class BoardHarness:
         kind = kind if kind is not None else (RS485 if spec["kind"] == "rs485" else UART)
         peer = self._peer(node)
         t = self._at(t_ns)
-        peer.queue.append(Record(t, kind, link, node, CFG, (0, baud, lcr)))
+        peer.add(Record(t, kind, link, node, CFG, (0, baud, lcr)))
         step = frame_time_ns(baud, lcr)
         for i, value in enumerate(data):
-            peer.queue.append(Record(t + i * step, kind, link, node, 0, (value, baud, lcr)))
+            peer.add(Record(t + i * step, kind, link, node, 0, (value, baud, lcr)))
 
     # -- reading -------------------------------------------------------------------
     def sent(self, link: str | None = None, kind: int | None = None, flags: int | None = None) -> list[Record]:
@@ -167,7 +131,7 @@ class BoardHarness:
                 return spec
         raise HarnessError(f"no link {name!r} in the wiring")
 
-    def _peer(self, node: str) -> _ScriptedPeer:
+    def _peer(self, node: str) -> PlaybackNode:
         if node not in self.peers:
             raise HarnessError(f"{node!r} is not a peer of {self.board}")
         return self.peers[node]

@@ -90,10 +90,14 @@ def _world(cfg: MatchConfig):
 class Match:
     """One match's parts, built from a configuration; `run()` runs it to the end."""
 
-    def __init__(self, cfg: MatchConfig, capture_path: Path, board_override=None):
+    def __init__(self, cfg: MatchConfig, capture_path: Path | None, board_override=None, sink=None):
         cfg.check()
         self.cfg = cfg
-        self.wiring = wiring_mod.load(cfg.wiring)
+        if isinstance(cfg.wiring, dict):  # a replay hands over the recorded wiring
+            self.wiring = cfg.wiring
+            wiring_mod.check(self.wiring, "recorded wiring")
+        else:
+            self.wiring = wiring_mod.load(cfg.wiring)
         try:
             faults = parse_fault_specs(cfg.faults)
             check_fault_links(faults, [link["name"] for link in self.wiring["links"]])
@@ -102,6 +106,7 @@ class Match:
         self.world = _world(cfg)
         self.quantum = cfg.quantum_us * US
         self.links = [make_link(spec, faults, cfg.seed) for spec in self.wiring["links"]]
+        self.rom = {"start_pose": list(self.world.true_pose())}  # the team puts the robot on its start mark
         header = {
             "seed": cfg.seed,
             "config": cfg.simulated(),
@@ -111,21 +116,26 @@ class Match:
             "links": [l["name"] for l in self.wiring["links"]] + ["world"],
             "nodes": wiring_mod.node_names(self.wiring) + ["world"],
             "sensors": ["gyro_ain", "encoders", "fibre"],
+            "rom": self.rom,
         }
-        self.capture = CaptureWriter(capture_path, header)
+        self.header = header
+        self.capture = sink if sink is not None else CaptureWriter(capture_path, header)
         self.watchdog = None
         self.boards = []
         self._board_override = board_override
 
     def start(self) -> None:
         cfg = self.cfg
+        # nodes in name order: the capture header stores the wiring with sorted keys,
+        # and a replay must meet the nodes in the order the match did
         devices = [
-            DeviceHost(name, spec, self.wiring, self.world) for name, spec in self.wiring["devices"].items()
+            DeviceHost(name, self.wiring["devices"][name], self.wiring, self.world)
+            for name in sorted(self.wiring["devices"])
         ]
         if cfg.mode == "inprocess":
             self.watchdog = Watchdog(cfg.watchdog_s)
             self.watchdog.start()
-        for name in self.wiring["boards"]:
+        for name in sorted(self.wiring["boards"]):
             make = self._maker(name)
             if cfg.mode == "inprocess":
                 self.boards.append(LocalNode(name, make(), self.watchdog))
@@ -140,7 +150,7 @@ class Match:
         wiring, seed = self.wiring, self.cfg.seed
         if self._board_override is not None and name in self._board_override:
             return self._board_override[name]
-        rom = {"start_pose": self.world.true_pose()}  # the team puts the robot on its start mark
+        rom = self.rom
         return lambda: BoardHost(name, wiring, seed, rom)
 
     def close(self) -> None:
