@@ -114,6 +114,10 @@ class BoardHost:
             port = self._mine(link["from"])
             if port is not None:
                 conv[port] = _wire_converter(name, me, "")
+            for end in link["to"]:
+                pin = self._mine(end)
+                if pin is not None and "idle" in link:  # the line's pull resistor, before any driver
+                    self._pin_driver(pin)(link["idle"])
         else:
             self._wire_spi(link)
 

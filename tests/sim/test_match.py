@@ -1,0 +1,116 @@
+"""The walking skeleton end to end: it drives, it is deterministic, and it replays."""
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from robocon.bus.capture import CaptureReader, CaptureWriter
+from robocon.bus.records import SPI
+from robocon.sim.match import MatchConfig, run_match
+from robocon.sim.replay import replay
+
+ROOT = Path(__file__).resolve().parents[2]
+
+
+@pytest.fixture(scope="module")
+def skeleton(tmp_path_factory):
+    out = tmp_path_factory.mktemp("skeleton")
+    summary = run_match(MatchConfig(duration_s=3.6, mode="inprocess", out=str(out)))
+    return out, summary
+
+
+def test_skeleton_drives_two_metres_straight_and_stops(skeleton):
+    _, s = skeleton
+    x0, y0, h0 = s["start_pose_true"]
+    x1, y1, h1 = s["final_pose_true"]
+    travelled = ((x1 - x0) ** 2 + (y1 - y0) ** 2) ** 0.5
+    assert 1950 < travelled < 2050
+    assert abs(h1 - h0) < 2.0
+    ex, ey, eh = s["final_pose_estimated"]
+    assert abs(ex - x1) < 30 and abs(ey - y1) < 30 and abs(eh - h1) < 1.0
+
+
+def test_summary_holds_what_the_issue_names(skeleton):
+    out, s = skeleton
+    for key in ("seed", "duration_s", "mode", "quantum_us", "wall_s", "startup_s", "realtime_factor",
+                "start_pose_true", "final_pose_true", "final_pose_estimated", "capture_sha256"):
+        assert key in s
+    assert json.loads((out / "summary.json").read_text()) == s
+
+
+def test_multiprocess_and_inprocess_give_the_same_capture(skeleton, tmp_path):
+    summary = run_match(MatchConfig(duration_s=3.6, mode="multiprocess", out=str(tmp_path)))
+    assert summary["capture_sha256"] == skeleton[1]["capture_sha256"]
+    assert (tmp_path / "capture.rbcap").read_bytes() == (skeleton[0] / "capture.rbcap").read_bytes()
+
+
+def test_replay_of_an_unaltered_capture_is_identical(skeleton):
+    result = replay(skeleton[0] / "capture.rbcap")
+    assert result.identical and result.compared > 10_000
+
+
+@pytest.mark.parametrize("board", ["nav", "main", "gyro", "mech"])
+def test_one_board_replayed_alone_matches_its_recording(skeleton, board):
+    result = replay(skeleton[0] / "capture.rbcap", board=board)
+    assert result.identical, result.summary_line()
+    assert result.compared > 0
+
+
+def _altered_copy(src: Path, dst: Path, nth_spi: int) -> tuple:
+    reader = CaptureReader(src)
+    seen = 0
+    changed = None
+    with CaptureWriter(dst, {k: v for k, v in reader.header.items() if k != "format_version"}) as w:
+        for rec in reader:
+            if rec.kind == SPI and rec.src == "nav" and not rec.flags:
+                seen += 1
+                if seen == nth_spi:
+                    mosi, miso, slave, bits, mode = rec.payload
+                    rec = rec._replace(payload=(mosi ^ 0x0100, miso, slave, bits, mode))
+                    changed = rec
+            w.write(rec)
+    return changed
+
+
+def test_replay_of_an_altered_capture_reports_the_first_divergence(skeleton, tmp_path):
+    changed = _altered_copy(skeleton[0] / "capture.rbcap", tmp_path / "altered.rbcap", 200)
+    for board in (None, "nav"):
+        result = replay(tmp_path / "altered.rbcap", board=board)
+        assert not result.identical
+        d = result.divergence
+        assert d.t_ns == changed.t_ns and d.link == changed.link
+        assert d.expected == changed and d.got.payload[0] == changed.payload[0] ^ 0x0100
+
+
+def _cli(*args):
+    return subprocess.run([sys.executable, "-m", "robocon.cli", *args], capture_output=True, text=True,
+                          cwd=ROOT, timeout=120)
+
+
+def test_cli_replay_exit_codes(skeleton, tmp_path):
+    ok = _cli("replay", str(skeleton[0] / "capture.rbcap"), "--board", "nav")
+    assert ok.returncode == 0 and "identical" in ok.stdout
+    _altered_copy(skeleton[0] / "capture.rbcap", tmp_path / "altered.rbcap", 50)
+    bad = _cli("replay", str(tmp_path / "altered.rbcap"), "--board", "nav")
+    assert bad.returncode == 1 and "first difference at" in bad.stdout and " on nav_s" in bad.stdout
+    data = (skeleton[0] / "capture.rbcap").read_bytes()
+    (tmp_path / "cut.rbcap").write_bytes(data[: len(data) // 2])
+    cut = _cli("capture", "show", str(tmp_path / "cut.rbcap"))
+    assert cut.returncode == 2 and "capture damaged at byte" in cut.stderr and "Traceback" not in cut.stderr
+
+
+@pytest.mark.parametrize("args, words", [
+    (["--quantum-us", "10"], "--quantum-us"),
+    (["--mode", "threads"], "--mode"),
+    (["--fault", "rs485:ber=lots"], "rs485:ber=lots"),
+    (["--fault", "nolink:drop=0.1"], "nolink"),
+    (["--wiring", "/nonexistent.toml"], "nonexistent"),
+])
+def test_bad_match_options_get_one_line_and_exit_2(args, words, tmp_path):
+    result = _cli("match", "--duration", "0.1", "--no-progress", "--out", str(tmp_path), *args)
+    assert result.returncode == 2
+    lines = result.stderr.strip().splitlines()
+    assert len(lines) == 1 and words in lines[0] and "Traceback" not in result.stderr
