@@ -54,6 +54,8 @@ class BoardHost:
         self._slave_format: dict[str, tuple[int, int]] = {}
         for dev in devices:
             self.devices[dev["name"]] = self._build_device(dev)
+            if not self._on_a_link(dev["name"], wiring):
+                self._attach_onboard(dev)
         for link in wiring["links"]:
             self._wire_link(link)
 
@@ -70,6 +72,21 @@ class BoardHost:
         board = EncoderBoard(self._pin_driver(dev["dir_left"]), self._pin_driver(dev["dir_right"]))
         self._sensor_inputs[dev["name"]] = board.feed
         return board
+
+    @staticmethod
+    def _on_a_link(device: str, wiring: dict) -> bool:
+        return any(s["name"] == device and s.get("local") for link in wiring["links"] if link["kind"] == "spi"
+                   for s in link["slaves"])
+
+    def _attach_onboard(self, dev: dict) -> None:
+        """A device on this board's own SPI bus (the ADS1255): its frames never leave the board."""
+        name, pin = dev["name"], dev["cs"]
+        level = self._pin_level(pin)
+        endpoint = SpiMasterEndpoint(f"{self.name}.{dev['spi']}", self.name, emit=lambda rec: None,
+                                     now=lambda: self.mcu.now, ssel_level=lambda _slave: level())
+        endpoint.add_local_slave(name, self.devices[name])
+        self._follow_pin(pin, lambda lvl: endpoint.ssel_changed(name, lvl))
+        getattr(self.chip, dev["spi"].lower()).attach(endpoint)
 
     def _gpio_pin(self, pin: str):
         """("P0.7") -> (the chip's GPIO port object, 7)."""
