@@ -142,6 +142,29 @@ def _cmd_replay(args) -> int:
     return EXIT_OK if result.identical else EXIT_DIFFERS
 
 
+def _add_field(sub):
+    p = sub.add_parser(
+        "field",
+        help="draw the contest field",
+        description="Draw the 7th-contest field from the field file: grid, zones, numbered places, coordinates.",
+        epilog="example: robocon field --png out/field.png",
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    p.add_argument("--png", required=True, metavar="OUT.png")
+    p.add_argument("--field", help="field file (default: the package's field.toml)")
+    p.set_defaults(func=_cmd_field)
+
+
+def _cmd_field(args) -> int:
+    from robocon.field.draw import draw_field
+    from robocon.field.layout import load_field
+
+    field = load_field(args.field) if args.field else None
+    draw_field(args.png, field)
+    print(f"wrote {args.png}")
+    return EXIT_OK
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = _Parser(
         prog="robocon",
@@ -155,11 +178,13 @@ def build_parser() -> argparse.ArgumentParser:
     _add_match(sub)
     _add_capture(sub)
     _add_replay(sub)
+    _add_field(sub)
     return parser
 
 
 def main(argv=None) -> int:
     from robocon.bus.capture import CaptureError
+    from robocon.field.errors import FieldError
     from robocon.sim.match import ConfigError
     from robocon.sim.nodes import BoardFault
     from robocon.sim.replay import ReplayError
@@ -171,7 +196,7 @@ def main(argv=None) -> int:
     except BoardFault as exc:
         print(f"robocon: {exc} (see fault.log in the output folder)", file=sys.stderr)
         return EXIT_SIM_FAILED
-    except (ConfigError, WiringError, CaptureError, ReplayError, FileNotFoundError) as exc:
+    except (ConfigError, WiringError, CaptureError, ReplayError, FieldError, FileNotFoundError) as exc:
         print(f"robocon: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT
     except KeyboardInterrupt:
