@@ -18,14 +18,16 @@ class _Parser(argparse.ArgumentParser):
         self.exit(EXIT_BAD_INPUT, f"robocon: {message}\n")
 
 
+def _command(sub, name: str, help: str, description: str, epilog: str) -> argparse.ArgumentParser:
+    """A subcommand whose --help shows its description and a verbatim example."""
+    return sub.add_parser(name, help=help, description=description, epilog=epilog,
+                          formatter_class=argparse.RawDescriptionHelpFormatter)
+
+
 def _add_match(sub):
-    p = sub.add_parser(
-        "match",
-        help="run a match and write capture.rbcap and summary.json",
-        description="Run a match of the whole robot on virtual time.",
-        epilog="example: robocon match --duration 10 --seed 3 --out out/ --fault rs485:ber=1e-4",
-        formatter_class=argparse.RawDescriptionHelpFormatter,
-    )
+    p = _command(sub, "match", "run a match and write capture.rbcap and summary.json",
+                 "Run a match of the whole robot on virtual time.",
+                 "example: robocon match --duration 10 --seed 3 --out out/ --fault rs485:ber=1e-4")
     p.add_argument("--seed", type=int, default=0, help="match seed (default 0)")
     p.add_argument("--duration", type=float, default=10.0, help="virtual seconds to run (default 10)")
     p.add_argument("--out", default="out", help="output folder (default ./out/)")
@@ -74,24 +76,16 @@ def _cmd_match(args) -> int:
 def _add_capture(sub):
     p = sub.add_parser("capture", help="show or export a capture", description="Look at a bus capture.")
     csub = p.add_subparsers(dest="capture_cmd", required=True, parser_class=_Parser)
-    show = csub.add_parser(
-        "show",
-        help="decoded listing of a capture",
-        description="List every record of a capture, with protocol frames decoded.",
-        epilog="example: robocon capture show out/capture.rbcap --link rs485 --json | head",
-        formatter_class=argparse.RawDescriptionHelpFormatter,
-    )
+    show = _command(csub, "show", "decoded listing of a capture",
+                 "List every record of a capture, with protocol frames decoded.",
+                 "example: robocon capture show out/capture.rbcap --link rs485 --json | head")
     show.add_argument("file")
     show.add_argument("--link", help="only this link")
     show.add_argument("--json", action="store_true", help="one JSON object per line")
     show.set_defaults(func=_cmd_show)
-    export = csub.add_parser(
-        "export",
-        help="export waveforms for sigrok/PulseView",
-        description="Write the capture as a VCD of 1-bit signals that sigrok-cli and PulseView decode.",
-        epilog="example: robocon capture export out/capture.rbcap --vcd out/bus.vcd",
-        formatter_class=argparse.RawDescriptionHelpFormatter,
-    )
+    export = _command(csub, "export", "export waveforms for sigrok/PulseView",
+                 "Write the capture as a VCD of 1-bit signals that sigrok-cli and PulseView decode.",
+                 "example: robocon capture export out/capture.rbcap --vcd out/bus.vcd")
     export.add_argument("file")
     export.add_argument("--vcd", required=True, metavar="OUT.vcd")
     export.set_defaults(func=_cmd_export)
@@ -118,16 +112,12 @@ def _cmd_export(args) -> int:
 
 
 def _add_replay(sub):
-    p = sub.add_parser(
-        "replay",
-        help="re-run a capture and compare",
-        description=(
+    p = _command(sub, "replay", "re-run a capture and compare",
+                 (
             "Re-run the match recorded in a capture and compare every recorded event; with --board, "
             "run that board's firmware alone on its recorded inputs and compare its outputs."
         ),
-        epilog="examples:\n  robocon replay out/capture.rbcap\n  robocon replay out/capture.rbcap --board nav",
-        formatter_class=argparse.RawDescriptionHelpFormatter,
-    )
+                 "examples:\n  robocon replay out/capture.rbcap\n  robocon replay out/capture.rbcap --board nav")
     p.add_argument("file")
     p.add_argument("--board", help="replay this board alone")
     p.add_argument("--mode", default="inprocess", help="inprocess (default) or multiprocess")
@@ -143,13 +133,9 @@ def _cmd_replay(args) -> int:
 
 
 def _add_field(sub):
-    p = sub.add_parser(
-        "field",
-        help="draw the contest field",
-        description="Draw the 7th-contest field from the field file: grid, zones, numbered places, coordinates.",
-        epilog="example: robocon field --png out/field.png",
-        formatter_class=argparse.RawDescriptionHelpFormatter,
-    )
+    p = _command(sub, "field", "draw the contest field",
+                 "Draw the 7th-contest field from the field file: grid, zones, numbered places, coordinates.",
+                 "example: robocon field --png out/field.png")
     p.add_argument("--png", required=True, metavar="OUT.png")
     p.add_argument("--field", help="field file (default: the package's field.toml)")
     p.set_defaults(func=_cmd_field)

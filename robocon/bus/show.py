@@ -12,7 +12,17 @@ from collections.abc import Iterator
 
 from robocon.bus.capture import CaptureReader
 from robocon.bus.decode import FrameDecoder, describe
-from robocon.bus.records import CFG, KIND_NAMES, RS485, SENSOR, SPI, UART, WIRE, Record, flag_names
+from robocon.bus.records import (
+    CFG,
+    KIND_NAMES,
+    RS485,
+    SENSOR,
+    SPI,
+    UART,
+    WIRE,
+    Record,
+    flag_names,
+)
 from robocon.bus.serial_line import lcr_name
 from robocon.units import S
 

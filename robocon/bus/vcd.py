@@ -34,7 +34,7 @@ from robocon.bus.capture import CaptureReader
 from robocon.bus.decode import line_activity
 from robocon.bus.records import RS485, SPI, UART, WIRE
 from robocon.bus.serial_line import frame_bits
-from robocon.units import MS, S, US
+from robocon.units import MS, US, S
 
 TIMESCALE_NS = 10
 #: Idle time before the capture's time 0.

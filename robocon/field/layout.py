@@ -7,7 +7,8 @@ key path (``obstacles[3].radius``) and the problem.
 """
 
 import tomllib
-from dataclasses import dataclass, field as dc_field
+from dataclasses import dataclass
+from dataclasses import field as dc_field
 from pathlib import Path
 
 from robocon.field.errors import FieldError

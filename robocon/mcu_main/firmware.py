@@ -111,13 +111,19 @@ class MainFirmware:
         r.T1MR0 = _ticks(seconds)
         r.T1TCR = 0x01
 
+    def UartWrite(self, n: int, data: bytes):
+        """Polled transmit on UARTn: wait for THRE before each character."""
+        r = self.r
+        lsr, thr = f"U{n}LSR", f"U{n}THR"
+        for value in data:
+            yield lambda: getattr(r, lsr) & LSR_THRE
+            setattr(r, thr, value)
+
     def Rs485Send(self, message: bytes):
         """Drive the bus (P0.10 enables the transceiver, 3.4.2), send, release after TEMT."""
         r = self.r
         r.IO0SET = RS485_DE
-        for value in message:
-            yield lambda: r.U1LSR & LSR_THRE
-            r.U1THR = value
+        yield from self.UartWrite(1, message)
         yield lambda: r.U1LSR & LSR_TEMT
         r.IO0CLR = RS485_DE
 
@@ -146,12 +152,6 @@ class MainFirmware:
             yield from self.Rs485Transact(addr, rs485.CMD_SPEED, rs485.speed_payload(speed))
 
     # -- the vision link --------------------------------------------------------
-    def VisionSend(self, message: bytes):
-        r = self.r
-        for value in message:
-            yield lambda: r.U0LSR & LSR_THRE
-            r.U0THR = value
-
     def PollVision(self):
         """Take whatever the laptop sent; keep the last status (3.6.3)."""
         r = self.r
@@ -172,7 +172,7 @@ class MainFirmware:
         self.InitNavIrq()
         self.InitTimers()
         r.IO0SET = MAIN_READY
-        yield from self.VisionSend(vision.encode(vision.TYPE_STATUS_QUERY))
+        yield from self.UartWrite(0, vision.encode(vision.TYPE_STATUS_QUERY))
         self.mech_status = yield from self.Rs485Transact(rs485.ADDR_MECH, rs485.CMD_STATUS)
         while True:
             yield lambda: r.T0IR & 0x01

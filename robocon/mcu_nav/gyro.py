@@ -14,8 +14,8 @@ is how a team gets there).
 
 from robocon.chips.lpc213x import vic
 from robocon.chips.lpc213x.ssp import SR_RNE, SR_TFE
-from robocon.chips.lpc213x.spi import SPIF
 from robocon.mcu_nav.pins import ADC_CS
+from robocon.mcu_nav.spi0 import Spi0Transfer
 from robocon.protocols import gyro_frame
 
 # ADS1255 (datasheet SBAS288): commands, registers and the data-rate code we use
@@ -78,18 +78,11 @@ class GyroFirmware:
         self.r.EXTINT = 0x01
         self.r.VICVectAddr = 0
 
-    def Spi0Transfer(self, value: int):
-        r = self.r
-        r.S0SPDR = value
-        yield lambda: r.S0SPSR & SPIF
-        _ = r.S0SPSR  # 3.5.2: SPSR before the data register clears SPIF
-        return r.S0SPDR
-
     def AdcCommand(self, *values):
         r = self.r
         r.IO0CLR = ADC_CS
         for v in values:
-            yield from self.Spi0Transfer(v)
+            yield from Spi0Transfer(self.r, v)
         r.IO0SET = ADC_CS
 
     def InitAdc(self):
@@ -107,7 +100,7 @@ class GyroFirmware:
         self.drdy = False
         r = self.r
         r.IO0CLR = ADC_CS  # stays selected for continuous read
-        yield from self.Spi0Transfer(CMD_RDATAC)
+        yield from Spi0Transfer(self.r, CMD_RDATAC)
         yield T6_NS
 
     # -- the loop -------------------------------------------------------------
@@ -129,9 +122,9 @@ class GyroFirmware:
                 self.LoadFrame()
 
     def ReadSample(self):
-        b2 = yield from self.Spi0Transfer(0)
-        b1 = yield from self.Spi0Transfer(0)
-        b0 = yield from self.Spi0Transfer(0)
+        b2 = yield from Spi0Transfer(self.r, 0)
+        b1 = yield from Spi0Transfer(self.r, 0)
+        b0 = yield from Spi0Transfer(self.r, 0)
         code = (b2 << 16) | (b1 << 8) | b0
         return code - (1 << 24) if code & 0x800000 else code
 

@@ -17,7 +17,6 @@ from math import pi
 
 from robocon.chips.lpc213x import vic
 from robocon.chips.lpc213x.ssp import SR_BSY, SR_RNE
-from robocon.chips.lpc213x.spi import SPIF
 from robocon.mcu_nav.pins import (
     DATA_READY,
     DIR_LEFT_PIN,
@@ -27,6 +26,7 @@ from robocon.mcu_nav.pins import (
     MAIN_READY,
     MAIN_SSEL,
 )
+from robocon.mcu_nav.spi0 import Spi0Transfer
 from robocon.protocols import gyro_frame, nav_frame
 
 PCLK_HZ = 44_236_800  # 11.0592 MHz crystal x 4 (3.5.2)
@@ -140,21 +140,14 @@ class NavFirmware:
         else:
             self.angle = angle
 
-    def Spi0Transfer(self, value: int):
-        r = self.r
-        r.S0SPDR = value
-        yield lambda: r.S0SPSR & SPIF
-        _ = r.S0SPSR  # 3.5.2: read SPSR first, then the data register, to clear SPIF
-        return r.S0SPDR
-
     def LatchEncoders(self):
         """Latch the encoder board's counters: signed (left, right) counts since the last latch."""
         r = self.r
         r.IO0CLR = ENCODER_SSEL
-        yield from self.Spi0Transfer(ENCODER_LATCH)
+        yield from Spi0Transfer(self.r, ENCODER_LATCH)
         raw = []
         for _ in range(4):
-            raw.append((yield from self.Spi0Transfer(0)))
+            raw.append((yield from Spi0Transfer(self.r, 0)))
         r.IO0SET = ENCODER_SSEL
         return _int16((raw[0] << 8) | raw[1]), _int16((raw[2] << 8) | raw[3])
 

@@ -13,14 +13,12 @@ or straight on a port::
     h.firmware.angle, h.regs.T0IR, h.sent(link="nav_ssp")
 """
 
-from robocon.bus.link import make_link
-from robocon.bus.records import LOAD, SPI, WIRE, Record
+from robocon.bus.records import CFG, LOAD, RS485, SPI, UART, WIRE, Record
+from robocon.bus.serial_line import frame_time_ns
 from robocon.sim import wiring as wiring_mod
 from robocon.sim.host import BoardHost
-from robocon.sim.hub import Hub
-from robocon.sim.nodes import LocalNode
-from robocon.sim.playback import PlaybackNode, PlaybackWorld
-from robocon.units import MS, S, US
+from robocon.sim.playback import PlaybackNode, PlaybackWorld, solo_hub
+from robocon.units import MS, US, S
 
 
 class HarnessError(AssertionError):
@@ -38,11 +36,7 @@ class BoardHarness:
         self.regs = self.host.chip.regs
         self.records: list[Record] = []
         self._world = PlaybackWorld()
-        others = [n for n in wiring_mod.node_names(self.wiring) if n != board]
-        self.peers = {name: PlaybackNode(name) for name in others}
-        links = [make_link(spec, None, seed) for spec in self.wiring["links"]]
-        self._node = LocalNode(board, self.host)
-        self.hub = Hub([self._node], list(self.peers.values()), links, self._world, self, quantum_us * US)
+        self.hub, self.peers = solo_hub(self.host, self.wiring, seed, None, quantum_us * US, self._world, self)
 
     # -- the capture side of the hub: keep everything ----------------------------
     def write_many(self, records) -> None:
@@ -97,9 +91,6 @@ class BoardHarness:
     def send_serial(self, link: str, node: str, data: bytes, t_ns: int | None = None, baud: int = 115200,
                     lcr: int = 0x03, kind: int | None = None) -> None:
         """A peer sends ``data`` on a UART or RS-485 link, back to back at ``baud``."""
-        from robocon.bus.records import CFG, RS485, UART
-        from robocon.bus.serial_line import frame_time_ns
-
         spec = self._link(link)
         kind = kind if kind is not None else (RS485 if spec["kind"] == "rs485" else UART)
         peer = self._peer(node)
@@ -120,9 +111,7 @@ class BoardHarness:
 
     def sent_bytes(self, link: str) -> bytes:
         """The characters this board transmitted on a serial link."""
-        from robocon.bus.records import CFG
-
-        return bytes(r.payload[0] for r in self.sent(link) if r.kind in (0, 1) and not r.flags & CFG)
+        return bytes(r.payload[0] for r in self.sent(link) if r.kind in (UART, RS485) and not r.flags & CFG)
 
     # -- helpers ------------------------------------------------------------------
     def _link(self, name: str) -> dict:

@@ -50,7 +50,7 @@ class BoardHost:
         self.mcu = chip.mcu
         self.devices = {}
         self._sensor_inputs: dict[str, object] = {}  # device name -> its sensor port handler
-        self._converters: dict[str, object] = {RECORD_PORT: None}
+        self._converters: dict[str, object] = {}
         self._slave_format: dict[str, tuple[int, int]] = {}
         for dev in devices:
             self.devices[dev["name"]] = self._build_device(dev)

@@ -19,7 +19,6 @@ from heapq import heappop, heappush, merge
 from operator import itemgetter
 
 from robocon.sim.host import sensor_record
-from robocon.units import NEVER
 
 _by_time = itemgetter(0)
 
@@ -112,10 +111,3 @@ class Hub:
         if records:
             self.capture.write_many(records)
             self.records_written += len(records)
-
-    def idle_until(self) -> int:
-        """Earliest time any node will act by itself (for tests and diagnostics)."""
-        t = min(self._next.values(), default=NEVER)
-        if self._pending:
-            t = min(t, self._pending[0][0])
-        return t

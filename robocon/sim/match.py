@@ -20,8 +20,14 @@ from robocon.sim import wiring as wiring_mod
 from robocon.sim.devices import DeviceHost
 from robocon.sim.host import BoardHost
 from robocon.sim.hub import Hub
-from robocon.sim.nodes import DEFAULT_WATCHDOG_S, BoardFault, LocalNode, Watchdog, start_remote
-from robocon.units import S, US
+from robocon.sim.nodes import (
+    DEFAULT_WATCHDOG_S,
+    BoardFault,
+    LocalNode,
+    Watchdog,
+    start_remote,
+)
+from robocon.units import US, S
 
 MODES = ("multiprocess", "inprocess")
 QUANTUM_RANGE_US = (50, 5000)
@@ -90,7 +96,7 @@ def _world(cfg: MatchConfig):
 class Match:
     """One match's parts, built from a configuration; `run()` runs it to the end."""
 
-    def __init__(self, cfg: MatchConfig, capture_path: Path | None, board_override=None, sink=None):
+    def __init__(self, cfg: MatchConfig, capture_path: Path | None, sink=None):
         cfg.check()
         self.cfg = cfg
         if isinstance(cfg.wiring, dict):  # a replay hands over the recorded wiring
@@ -115,14 +121,13 @@ class Match:
             "quantum_ns": self.quantum,
             "links": [l["name"] for l in self.wiring["links"]] + ["world"],
             "nodes": wiring_mod.node_names(self.wiring) + ["world"],
-            "sensors": ["gyro_ain", "encoders", "fibre"],
+            "sensors": sorted({p for b in self.wiring["boards"].values() for p in b.get("sensors", {})}),
             "rom": self.rom,
         }
         self.header = header
         self.capture = sink if sink is not None else CaptureWriter(capture_path, header)
         self.watchdog = None
         self.boards = []
-        self._board_override = board_override
 
     def start(self) -> None:
         cfg = self.cfg
@@ -147,10 +152,7 @@ class Match:
         self.hub = Hub(self.boards, devices, self.links, self.world, self.capture, self.quantum)
 
     def _maker(self, name: str):
-        wiring, seed = self.wiring, self.cfg.seed
-        if self._board_override is not None and name in self._board_override:
-            return self._board_override[name]
-        rom = self.rom
+        wiring, seed, rom = self.wiring, self.cfg.seed, self.rom
         return lambda: BoardHost(name, wiring, seed, rom)
 
     def close(self) -> None:

@@ -60,7 +60,7 @@ class LocalNode:
         dog = self._watchdog
         try:
             if dog is not None:
-                dog.arm(self.name)
+                dog.arm()
             self._result = self.host.run(t_end, deliveries)
         except _Hung:
             raise BoardFault(self.name, self.host.mcu.now, dog.cause()) from None
@@ -94,7 +94,6 @@ class Watchdog:
         self.limit_s = limit_s
         self._ticks = 0
         self._armed_at = None
-        self._board = None
         self._previous = None
 
     def start(self) -> None:
@@ -107,8 +106,7 @@ class Watchdog:
             signal.signal(signal.SIGALRM, self._previous)
             self._previous = None
 
-    def arm(self, board: str) -> None:
-        self._board = board
+    def arm(self) -> None:
         self._armed_at = self._ticks
 
     def disarm(self) -> None:

@@ -8,6 +8,10 @@ queued sensor samples. Replay and the board harness both use them.
 
 from collections import deque
 
+from robocon.bus.link import make_link
+from robocon.sim import wiring as wiring_mod
+from robocon.sim.hub import Hub
+from robocon.sim.nodes import LocalNode
 from robocon.units import NEVER
 
 
@@ -50,3 +54,15 @@ class PlaybackWorld:
         while queue and queue[0][0] < t:
             out.append(queue.popleft())
         return out
+
+
+def solo_hub(host, wiring: dict, seed: int, faults, quantum_ns: int, world, sink):
+    """A hub with one live board and every other node of the wiring played back.
+
+    Returns the hub and the playback nodes by name; records reach the live board
+    through the same link models as in a match.
+    """
+    peers = {name: PlaybackNode(name) for name in wiring_mod.node_names(wiring) if name != host.name}
+    links = [make_link(spec, faults, seed) for spec in wiring["links"]]
+    hub = Hub([LocalNode(host.name, host)], list(peers.values()), links, world, sink, quantum_ns)
+    return hub, peers

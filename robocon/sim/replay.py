@@ -13,15 +13,12 @@ from dataclasses import dataclass
 
 from robocon.bus.capture import CaptureReader
 from robocon.bus.faults import parse_fault_specs
-from robocon.bus.link import make_link
 from robocon.bus.records import KIND_NAMES, NOTE, SENSOR, Record
 from robocon.sim import wiring as wiring_mod
 from robocon.sim.host import BoardHost
-from robocon.sim.hub import Hub
 from robocon.sim.match import Match, MatchConfig
-from robocon.sim.nodes import LocalNode
-from robocon.sim.playback import PlaybackNode, PlaybackWorld
-from robocon.units import S, fmt_time
+from robocon.sim.playback import PlaybackWorld, solo_hub
+from robocon.units import US, S, fmt_time
 
 
 @dataclass
@@ -144,8 +141,11 @@ def _replay_board(reader, header: dict, board: str) -> ReplayResult:
     cfg = _config(header, "inprocess")
     wiring = header["wiring"]
     wiring_mod.check(wiring, "recorded wiring")
-    peers = {name: PlaybackNode(name) for name in wiring_mod.node_names(wiring) if name != board}
+    host = BoardHost(board, wiring, cfg.seed, header.get("rom"))
+    comparer = _Comparer(CaptureReader(reader.path), _is_output_of(board))
     world = PlaybackWorld()
+    hub, peers = solo_hub(host, wiring, cfg.seed, parse_fault_specs(cfg.faults), cfg.quantum_us * US, world,
+                          comparer)
     for rec in reader:
         if rec.flags & NOTE:
             continue
@@ -154,11 +154,6 @@ def _replay_board(reader, header: dict, board: str) -> ReplayResult:
                 world.add((rec.t_ns, board, rec.payload[0], rec.payload[1]))
         elif rec.src in peers:
             peers[rec.src].add(rec)
-    faults = parse_fault_specs(cfg.faults)
-    links = [make_link(spec, faults, cfg.seed) for spec in wiring["links"]]
-    host = BoardHost(board, wiring, cfg.seed, header.get("rom"))
-    comparer = _Comparer(CaptureReader(reader.path), _is_output_of(board))
-    hub = Hub([LocalNode(board, host)], list(peers.values()), links, world, comparer, cfg.quantum_us * 1000)
     duration = round(cfg.duration_s * S / hub.quantum) * hub.quantum
     try:
         hub.run(duration)

@@ -43,13 +43,13 @@ def test_one_loop_reads_gyro_and_encoders_and_sends_the_frame_under_data_ready()
 def test_loop_period_is_five_milliseconds():
     h = _ready_nav()
     h.run_loop()
-    starts = []
     for _ in range(4):
         h.run_loop()
-        starts.append([r.t_ns for r in h.sent(link="data_ready") if r.payload[0] == 1][-1])
-    gaps = {b - a for a, b in zip(starts, starts[1:])}
-    assert gaps == {round(nav.T0_MR0 + 1) * 1_000_000_000 // nav.PCLK_HZ} or all(
-        abs(g - 5 * MS) < 100 for g in gaps)
+    raised = [r.t_ns for r in h.sent(link="data_ready") if r.payload[0] == 1]
+    period_ns = (nav.T0_MR0 + 1) * 1_000_000_000 / nav.PCLK_HZ  # Timer0 resets on MR0
+    assert abs(period_ns - 5 * MS) < 1
+    gaps = [b - a for a, b in zip(raised, raised[1:])]
+    assert len(gaps) == 4 and all(abs(g - period_ns) <= 1 for g in gaps), gaps
 
 
 def test_stale_gyro_fifo_keeps_the_last_good_angle():

@@ -8,10 +8,12 @@ the port logic here. ``watch_output(pin, fn)``, ``drive(pin, level)`` and
 ``level(pin)`` serve on-board wires, as on the LPC.
 """
 
+from robocon.chips.output_pins import OutputPins
+
 PORT_WIDTH = {"A": 8, "B": 8, "C": 8, "D": 8, "E": 8, "F": 8, "G": 5}
 
 
-class AvrPort:
+class AvrPort(OutputPins):
     __slots__ = (
         "_drive",
         "_names",
@@ -49,26 +51,13 @@ class AvrPort:
         else:
             self.inp &= ~bit
 
-    def watch_output(self, pin: int, fn) -> None:
-        self._out_watch.setdefault(pin, []).append(fn)
-
     def level(self, pin: int) -> int:
         return self._r_pin() >> pin & 1
 
     def _changed(self) -> None:
         outmask = self.ddr
         drive = self.port & outmask
-        changes = ((drive ^ self._drive) | (outmask & ~self._outmask)) & outmask
-        self._drive = drive
-        self._outmask = outmask
-        while changes:
-            low = changes & -changes
-            changes ^= low
-            pin = low.bit_length() - 1
-            level = 1 if drive & low else 0
-            self.mcu.emit(self._names[pin], level)
-            for fn in self._out_watch.get(pin, ()):
-                fn(level)
+        self._emit_changes(outmask, drive)
 
     def _r_pin(self):
         ddr = self.ddr

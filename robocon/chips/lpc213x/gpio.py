@@ -12,8 +12,10 @@ output level change (a local SPI slave's SSEL), and ``level(pin)`` reads a pin.
 ``drive(pin, level)`` is an on-board wire into an input (the ADS1255's DRDY).
 """
 
+from robocon.chips.output_pins import OutputPins
 
-class GpioPort:
+
+class GpioPort(OutputPins):
     __slots__ = (
         "_drive",
         "_gpio",
@@ -75,26 +77,10 @@ class GpioPort:
     def watch_input(self, pin: int, fn) -> None:
         self._in_watch.setdefault(pin, []).append(fn)
 
-    def watch_output(self, pin: int, fn) -> None:
-        self._out_watch.setdefault(pin, []).append(fn)
-
-    # -- outputs ----------------------------------------------------------------
     def _changed(self) -> None:
         outmask = self.dir & self._gpio & self._valid
         drive = self.out & outmask
-        changes = ((drive ^ self._drive) | (outmask & ~self._outmask)) & outmask
-        self._drive = drive
-        self._outmask = outmask
-        while changes:
-            low = changes & -changes
-            changes ^= low
-            pin = low.bit_length() - 1
-            level = 1 if drive & low else 0
-            self.mcu.emit(self._names[pin], level)
-            watchers = self._out_watch.get(pin)
-            if watchers:
-                for fn in watchers:
-                    fn(level)
+        self._emit_changes(outmask, drive)
 
     def _pinsel_changed(self) -> None:
         self._gpio = self._pinsel.gpio_mask()

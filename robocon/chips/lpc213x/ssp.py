@@ -24,6 +24,7 @@ empty and neither read nor written for 32 bit periods.
 from collections import deque
 
 from robocon.bus.records import STALE
+from robocon.chips.rx_timeout import RxTimeout
 from robocon.units import S
 
 FIFO_DEPTH = 8
@@ -40,7 +41,6 @@ class Ssp:
         "_cfg",
         "_line",
         "_rbr",
-        "_rt_ev",
         "bits",
         "busy",
         "cpsr",
@@ -58,7 +58,6 @@ class Ssp:
         "ror",
         "rt",
         "rx",
-        "rx_last",
         "tx",
         "vic",
     )
@@ -71,13 +70,12 @@ class Ssp:
         self.port = port
         self.endpoint = None
         self.cr0 = self.cr1 = self.cpsr = self.imsc = 0
-        self.ror = self.rt = False
+        self.ror = False
         self.tx = deque()
         self.rx = deque()
         self.busy = False
         self._cfg = None
-        self.rx_last = 0
-        self._rt_ev = None
+        self.rt = RxTimeout(mcu, self._rt_ns, lambda: self.rx, self._update_irq)
         self._line = False
         self._rbr = 0
         self._reformat()
@@ -104,7 +102,7 @@ class Ssp:
     def _ris(self) -> int:
         return (
             (RORIM if self.ror else 0)
-            | (RTIM if self.rt else 0)
+            | (RTIM if self.rt.fired else 0)
             | (RXIM if len(self.rx) >= HALF else 0)
             | (TXIM if len(self.tx) <= HALF else 0)
         )
@@ -123,23 +121,10 @@ class Ssp:
             self.ror = True
         else:
             self.rx.append(word)
-        self.rx_last = self.mcu.now
-        if self._rt_ev is None:
-            self._rt_ev = self.mcu.at(self.rx_last + self._rt_ns(), self._rt_check)
+        self.rt.touch()
 
     def _rt_ns(self) -> int:
         return self.frame_ns * RT_BITS // self.bits
-
-    def _rt_check(self, _arg) -> None:
-        self._rt_ev = None
-        if not self.rx:
-            return
-        due = self.rx_last + self._rt_ns()
-        if self.mcu.now >= due:
-            self.rt = True
-            self._update_irq()
-        else:
-            self._rt_ev = self.mcu.at(due, self._rt_check)
 
     # -- master -----------------------------------------------------------------------
     def _kick(self) -> None:
@@ -184,10 +169,8 @@ class Ssp:
     def _r_dr(self):
         if self.rx:
             self._rbr = self.rx.popleft()
-            self.rx_last = self.mcu.now
-            self.rt = False
-            if self.rx and self._rt_ev is None:
-                self._rt_ev = self.mcu.at(self.rx_last + self._rt_ns(), self._rt_check)
+            self.rt.fired = False
+            self.rt.touch()
             self._update_irq()
         return self._rbr
 
@@ -222,7 +205,7 @@ class Ssp:
         if v & RORIM:
             self.ror = False
         if v & RTIM:
-            self.rt = False
+            self.rt.fired = False
         self._update_irq()
 
     def registers(self) -> dict:

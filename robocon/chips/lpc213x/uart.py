@@ -31,6 +31,7 @@ Break control (LCR bit 6) and the modem interrupt are not modelled.
 from collections import deque
 
 from robocon.bus.serial_line import frame_time_ns
+from robocon.chips.rx_timeout import RxTimeout
 from robocon.units import S
 
 IER_RBR, IER_THRE, IER_RLS = 0x01, 0x02, 0x04
@@ -48,11 +49,10 @@ CTI_CHARS = 4
 class Uart:
     __slots__ = (
         "_cfg",
-        "_cti_ev",
         "_line",
         "_rbr",
         "baud",
-        "cti_ip",
+        "cti",
         "dll",
         "dlm",
         "err_count",
@@ -72,7 +72,6 @@ class Uart:
         "prefix",
         "rx",
         "rx_cap",
-        "rx_last",
         "rxd",
         "scr",
         "stop_ns",
@@ -111,9 +110,8 @@ class Uart:
         self.trigger = 1
         self.oe = False
         self.err_count = 0
-        self.rx_last = 0
-        self.cti_ip = False
-        self._cti_ev = None
+        self.cti = RxTimeout(mcu, lambda: CTI_CHARS * self.frame_ns, lambda: self.rx and self.fifo_en,
+                             self._update_irq)
         self._rbr = 0
         self.tx = deque()
         self.tx_busy = False
@@ -137,7 +135,7 @@ class Uart:
         rx = self.rx
         ip = bool(
             (ier & IER_RLS and (self.oe or (rx and rx[0] > 0xFF)))
-            or (ier & IER_RBR and (len(rx) >= self.trigger or self.cti_ip))
+            or (ier & IER_RBR and (len(rx) >= self.trigger or self.cti.fired))
             or (ier & IER_THRE and self.thre_ip)
         )
         if ip != self._line:
@@ -161,24 +159,9 @@ class Uart:
                 self.err_count += 1
             else:
                 rx.append(payload[1])
-        self.rx_last = self.mcu.now
-        self.cti_ip = False
-        if self._cti_ev is None and self.fifo_en:
-            self._cti_ev = self.mcu.at(
-                self.rx_last + CTI_CHARS * self.frame_ns, self._cti_check
-            )
+        self.cti.fired = False
+        self.cti.touch()
         self._update_irq()
-
-    def _cti_check(self, _arg) -> None:
-        self._cti_ev = None
-        if not self.rx:
-            return
-        due = self.rx_last + CTI_CHARS * self.frame_ns
-        if self.mcu.now >= due:
-            self.cti_ip = True
-            self._update_irq()
-        else:
-            self._cti_ev = self.mcu.at(due, self._cti_check)
 
     def _read_rbr(self) -> int:
         rx = self.rx
@@ -188,12 +171,8 @@ class Uart:
                 self.err_count -= 1
                 v &= 0xFF
             self._rbr = v
-            self.rx_last = self.mcu.now
-            self.cti_ip = False
-            if rx and self._cti_ev is None and self.fifo_en:
-                self._cti_ev = self.mcu.at(
-                    self.rx_last + CTI_CHARS * self.frame_ns, self._cti_check
-                )
+            self.cti.fired = False
+            self.cti.touch()
             self._update_irq()
         return self._rbr
 
@@ -273,7 +252,7 @@ class Uart:
             iid = IIR_RLS
         elif ier & IER_RBR and len(rx) >= self.trigger:
             iid = IIR_RDA
-        elif ier & IER_RBR and self.cti_ip:
+        elif ier & IER_RBR and self.cti.fired:
             iid = IIR_CTI
         elif ier & IER_THRE and self.thre_ip:
             iid = IIR_THRE
