@@ -26,7 +26,7 @@ _by_time = itemgetter(0)
 class Hub:
     def __init__(self, boards, devices, links, world, capture, quantum_ns: int):
         self.boards = list(boards)  # LocalNode / RemoteNode, in wiring order
-        self.devices = list(devices)  # hosts run in the hub, before the world
+        self.devices = list(devices)  # nodes run in the hub before the world: run(t_end, deliveries)
         self.links = {link.name: link for link in links}
         self.world = world
         self.capture = capture

@@ -134,7 +134,7 @@ class Match:
         # nodes in name order: the capture header stores the wiring with sorted keys,
         # and a replay must meet the nodes in the order the match did
         devices = [
-            DeviceHost(name, self.wiring["devices"][name], self.wiring, self.world)
+            LocalNode(name, DeviceHost(name, self.wiring["devices"][name], self.wiring, self.world))
             for name in sorted(self.wiring["devices"])
         ]
         if cfg.mode == "inprocess":

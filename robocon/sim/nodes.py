@@ -73,6 +73,11 @@ class LocalNode:
     def collect(self):
         return self._result
 
+    def run(self, t_end: int, deliveries):
+        """Grant and collect at once: how the hub runs its own devices."""
+        self.grant(t_end, deliveries)
+        return self._result
+
     def report(self) -> dict:
         return self.host.report()
 

@@ -68,3 +68,18 @@ def test_killed_board_process_is_reported(tmp_path):
     line = result.stderr.strip().splitlines()[-1]
     assert "board mech failed at 0.05" in line and "SIGKILL" in line
     assert _no_board_processes_left(tmp_path)
+
+
+def test_a_motor_box_that_raises_is_reported_like_a_board(tmp_path):
+    from robocon.sim.match import Match, MatchConfig
+    from robocon.sim.nodes import BoardFault
+
+    match = Match(MatchConfig(duration_s=1, mode="inprocess", out=str(tmp_path)), tmp_path / "c.rbcap")
+    match.start()
+    box = next(d for d in match.hub.devices if d.name == "motor_left")
+    box.host.firmware.world = None  # its link to the motor is gone: the first command raises
+    try:
+        with pytest.raises(BoardFault, match=r"board motor_left failed at 0\.0\d+ s: firmware raised AttributeError"):
+            match.hub.run(1_000_000_000)
+    finally:
+        match.close()
