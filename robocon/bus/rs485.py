@@ -22,7 +22,8 @@ One shared medium. The rules:
 Because a DE edge or another driver may still come, a character is resolved only
 once the horizon has passed its end. Fast path: DE of the sender high and nobody
 else's across the whole character, no DE change inside it, the receiver idle and
-configured alike: delivered without per-bit work. Otherwise the receiver's view of
+configured alike (the same format, and a baud whose samples fall in the sent bits,
+``serial_line.samples_align``): delivered without per-bit work. Otherwise the receiver's view of
 the bus is rebuilt as a waveform and decoded bit by bit.
 
 Annotations: ``src = "bus"`` for a transmitted character that was undriven, cut
@@ -55,6 +56,7 @@ from robocon.bus.uart import (
     stuck_low_break,
     tx_char,
 )
+from robocon.bus.serial_line import samples_align
 
 _RE_MODES = ("not_de", "always")
 
@@ -163,7 +165,7 @@ class Rs485Link(Link):
                 cfg = rx.cfg_at(t0)
                 if cfg is None:
                     continue
-                if cfg[1] == c[5] and cfg[2] == c[6] and t0 >= rx.idle_from:
+                if cfg[2] == c[6] and t0 >= rx.idle_from and (cfg[1] == c[5] or samples_align(c[5], cfg[1], c[6])):
                     end = t0 + cfg[3]
                     rx.idle_from = end
                     if inj_clean:
@@ -259,7 +261,7 @@ class Rs485Link(Link):
         clean = False
         for c in self._chars:
             if abs(c[0] - tf) < 0.5:
-                clean = not flags and lsr == 0 and c[4:7] == (value, baud, lcr)
+                clean = not flags and lsr == 0 and c[4] == value and c[6] == lcr
                 break
             if c[0] > tf:
                 break

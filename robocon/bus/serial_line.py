@@ -7,6 +7,8 @@ code. One source of truth for byte times, frame bits and line decoding, used by
 the link models, the VCD export and the chips.
 """
 
+from functools import cache
+
 from robocon.units import S
 
 LCR_8N1 = 0x03
@@ -50,6 +52,22 @@ def stop_sample_ns(baud: int, lcr: int) -> float:
     character into its receive buffer; ``decode_levels`` samples there too.
     """
     return (frame_length(lcr) - stop_bits(lcr) + 0.5) * S / baud
+
+
+@cache
+def samples_align(tx_baud: int, rx_baud: int, lcr: int) -> bool:
+    """Does a receiver at ``rx_baud`` sample every bit of a ``tx_baud`` character in that bit?
+
+    The receiver samples bit k (start bit k = 0, through the stop bit) at
+    (k + 0.5) receiver bit times after the start edge; it gets sent bit k while
+    that lies in [k, k + 1) sender bit times. The drift grows with k, so the
+    stop-bit sample decides: for 8N1 the two rates may differ by about 5 % (the
+    mechanism board's 117 647 baud against 115 200 is 2.1 %). Then the receiver
+    gets exactly the sent character, and the links deliver it without per-bit work.
+    """
+    k = frame_length(lcr) - stop_bits(lcr)
+    reach = (k + 0.5) * tx_baud / rx_baud  # the stop sample, in sender bit times
+    return k <= reach < k + 1
 
 
 def _parity_bit(value: int, lcr: int) -> int:

@@ -6,8 +6,9 @@ announced a configuration its receiver hears nothing: characters that reach it
 before are lost without an annotation (a UART held in reset, or not yet set up
 by firmware). Line format and timing come from ``bus/serial_line.py``.
 
-Fast path: a character whose baud and format equal the receiver's and which
-starts while the receiver is idle is delivered as ``("rx", value, 0)`` at the
+Fast path: a character whose format equals the receiver's, whose baud is the
+receiver's or close enough that every bit is sampled inside the sent bit
+(``serial_line.samples_align``), and which starts while the receiver is idle is delivered as ``("rx", value, 0)`` at the
 receiver's stop-bit sample (start + 9.5 bit times for 8N1), without per-bit
 work. Anything else (a baud or format mismatch, a receiver still busy with a
 character it mis-framed) puts that direction on the slow path: the sender's line
@@ -17,9 +18,10 @@ while the receiver is idle (no false-start check at mid start bit: a mismatch
 gives framing errors and wrong bytes, never silence); the receiver is idle again
 from its stop-bit sample on, so a received character may span two sent ones.
 The slow path returns to the fast path once the receiver has caught up with the
-line. Slow-path characters that are not exactly a sent character (wrong value,
-FE, PE) are annotated: ``Record(t_start_bit, UART, link, receiver node, flags,
-(value_as_received, receiver baud, receiver lcr))``.
+line. Slow-path characters that are not exactly a sent character (wrong value or
+format, FE, PE; another but aligned baud is no error) are annotated:
+``Record(t_start_bit, UART, link, receiver node, flags, (value_as_received,
+receiver baud, receiver lcr))``.
 
 The receiver machinery (``Receiver``, ``waveform``, ``decode_generic``,
 ``receive``) is shared with the RS-485 bus (``bus/rs485.py``).
@@ -37,6 +39,7 @@ from robocon.bus.serial_line import (
     decode_levels,
     frame_bits,
     parity_enabled,
+    samples_align,
     stop_sample_ns,
     word_length,
 )
@@ -79,6 +82,10 @@ class Receiver:
             i += 1
         if i:
             del cfgs[:i]
+
+
+def _same_rate(tx_baud: int, rx_baud: int | None, lcr: int) -> bool:
+    return tx_baud == rx_baud or (rx_baud is not None and samples_align(tx_baud, rx_baud, lcr))
 
 
 def tx_char(t0: int, value: int, baud: int, lcr: int) -> tuple:
@@ -207,7 +214,7 @@ class UartLink(Link):
         rx = self._rx_of[rec.src]
         value, baud, lcr = rec.payload
         t = rec.t_ns
-        if self._clean and not rx.slow and baud == rx.baud and lcr == rx.lcr and t >= rx.idle_from:
+        if self._clean and not rx.slow and lcr == rx.lcr and t >= rx.idle_from and _same_rate(baud, rx.baud, lcr):
             end = t + rx.stop_off
             rx.idle_from = end
             self._out.append(Delivery(round(end), rx.node, rx.port, ("rx", value, 0)))
@@ -222,7 +229,7 @@ class UartLink(Link):
         if not rx.slow:
             if rx.baud is None:
                 return  # not configured: hears nothing
-            if baud == rx.baud and lcr == rx.lcr and t >= rx.idle_from:
+            if lcr == rx.lcr and t >= rx.idle_from and _same_rate(baud, rx.baud, lcr):
                 end = t + rx.stop_off
                 rx.idle_from = end
                 receive(self, UART, rx, t, end, value, 0, baud, lcr, True)
@@ -269,6 +276,6 @@ class UartLink(Link):
         clean = False
         for c in rx.chars:
             if abs(c[0] - tf) < 0.5:
-                clean = lsr == 0 and c[4] == value and c[5] == baud and c[6] == lcr
+                clean = lsr == 0 and c[4] == value and c[6] == lcr
                 break
         receive(self, UART, rx, tf, end, value, lsr, baud, lcr, clean)

@@ -150,3 +150,40 @@ def test_uart_is_deterministic():
         lnk.feed(cfg(0, "vision", 9600))
         return send(lnk, bytes(range(0, 250, 7)))
     assert run() == run()
+
+
+def test_samples_align_agrees_with_sampling_each_bit():
+    """The fast path's rule holds exactly where per-bit sampling gets the sent byte."""
+    from robocon.bus.serial_line import decode_levels, frame_bits, samples_align
+
+    value = 0x5A
+    for rx_baud in range(104_000, 128_000, 250):
+        tx_baud = 115_200
+        bits = frame_bits(value, LCR_8N1)
+        bit = 1e9 / tx_baud
+
+        def level_at(t, bits=bits, bit=bit):
+            i = int(t // bit)
+            return bits[i] if i < len(bits) else 0  # a next start bit right after the stop bit
+
+        got, lsr, _ = decode_levels(level_at, 0.0, rx_baud, LCR_8N1)
+        assert samples_align(tx_baud, rx_baud, LCR_8N1) == (got == value and lsr == 0), rx_baud
+
+
+def test_avr_baud_2_percent_off_is_received_on_the_fast_path():
+    # the mechanism board's 16 MHz USART runs at 117 647 baud against the main board's 115 200
+    lnk = link()
+    lnk.feed(cfg(0, "vision", 115200))
+    out, notes = send(lnk, b"\x55\x00\xff\x81", baud=117647)
+    assert [d.payload for d in out] == [("rx", v, 0) for v in b"\x55\x00\xff\x81"]
+    assert notes == [] and not lnk._rx_of["main"].slow
+    # back to back, each byte lands at the receiver's own stop-bit sample
+    assert out[0].t_ns == 10_000 + round(9.5 * 1e9 / 115200)
+
+
+def test_baud_6_percent_off_goes_slow_and_errs():
+    lnk = link()
+    lnk.feed(cfg(0, "vision", 115200))
+    out, notes = send(lnk, b"\x55\x00\xff\x81", baud=122400)
+    assert [d.payload for d in out] != [("rx", v, 0) for v in b"\x55\x00\xff\x81"]
+    assert notes
