@@ -76,23 +76,27 @@ def sampled_word(word: int, bits: int, shifted: bool, prev_bit: int) -> int:
 
 
 class _Slave:
-    __slots__ = ("name", "device", "fifo", "mode", "last")
+    __slots__ = ("name", "device", "fifo", "mode", "last", "selected")
 
-    def __init__(self, name: str, device):
+    def __init__(self, name: str, device, selected: bool):
         self.name = name
         self.device = device  # None for a remote slave's proxy
         self.fifo: deque[int] = deque()
         self.mode = getattr(device, "spi_mode", None)  # None: matches the master
         self.last = 0  # last word shifted out on MISO
+        self.selected = selected
 
 
 class SpiMasterEndpoint:
     """The SPI bus as the master chip sees it; called synchronously at each frame start.
 
-    ``emit(rec)`` records the frame, ``ssel_level(slave) -> 0/1`` reads a slave's
-    select line (active low), ``now() -> int`` gives the master's virtual time.
-    A local device has ``select(level)``, ``exchange(mosi, bits, mode) -> miso``
-    and optionally ``spi_mode`` (its own CPOL<<1|CPHA; absent: matches the master).
+    ``emit(rec)`` records the frame (None: a bus that never leaves the board, whose
+    frames are not recorded), ``now() -> int`` gives the master's virtual time.
+    ``ssel_level(slave) -> 0/1`` reads a slave's select line (active low) when the
+    slave is added; from then on the host reports every change with
+    ``ssel_changed``, so a frame start costs no pin reads. A local device has
+    ``select(level)``, ``exchange(mosi, bits, mode) -> miso`` and optionally
+    ``spi_mode`` (its own CPOL<<1|CPHA; absent: matches the master).
     """
 
     def __init__(self, link_name: str, master_node: str, *, emit, ssel_level, now, injector=None):
@@ -103,18 +107,25 @@ class SpiMasterEndpoint:
         self._now = now
         self._inj = injector
         self._slaves: dict[str, _Slave] = {}
+        self._selected: list[_Slave] = []
+        self._names = ""  # the selected slaves' names joined by "+"
         self._last_mosi_bit = 0
 
     def add_local_slave(self, name: str, device) -> None:
-        self._add(name, _Slave(name, device))
+        self._add(name, device)
 
     def add_remote_slave(self, name: str) -> None:
-        self._add(name, _Slave(name, None))
+        self._add(name, None)
 
-    def _add(self, name: str, slave: _Slave) -> None:
+    def _add(self, name: str, device) -> None:
         if name in self._slaves:
             raise ValueError(f"spi link {self.link!r}: slave {name!r} added twice")
-        self._slaves[name] = slave
+        self._slaves[name] = _Slave(name, device, not self._ssel(name))
+        self._reselect()
+
+    def _reselect(self) -> None:
+        self._selected = [s for s in self._slaves.values() if s.selected]
+        self._names = "+".join(s.name for s in self._selected)
 
     def on_remote(self, name: str, payload: tuple) -> None:
         """A remote slave's announcement delivered by the hub: ("load", w) or ("cfg", bits, mode)."""
@@ -126,29 +137,31 @@ class SpiMasterEndpoint:
 
     def ssel_changed(self, name: str, level: int) -> None:
         """The host reports an SSEL pin change; a local device sees its chip select."""
-        device = self._slaves[name].device
-        if device is not None:
-            device.select(level)
+        slave = self._slaves[name]
+        if slave.selected == (not level):
+            return
+        slave.selected = not level
+        self._reselect()
+        if slave.device is not None:
+            slave.device.select(level)
 
     def transfer(self, mosi: int, bits: int, mode: int, hz: int) -> int:
         mask = (1 << bits) - 1
         mosi &= mask
         flags = 0
         miso = mask  # floating MISO reads as ones
-        selected = [s for s in self._slaves.values() if not self._ssel(s.name)]
+        selected = self._selected
         for s in selected:
-            late = mismatch(mode, mode if s.mode is None else s.mode)
+            late = 0 if s.mode is None or s.mode == mode else mismatch(mode, s.mode)
             if s.device is not None:
-                word = s.device.exchange(
-                    sampled_word(mosi, bits, late == SLAVE_SHIFTED, self._last_mosi_bit), bits, mode
-                )
+                seen = sampled_word(mosi, bits, True, self._last_mosi_bit) if late == SLAVE_SHIFTED else mosi
+                word = s.device.exchange(seen, bits, mode) & mask
             elif s.fifo:
-                word = s.fifo.popleft()
+                word = s.fifo.popleft() & mask
             else:
-                word = s.last
+                word = s.last & mask
                 flags |= STALE
-            word &= mask
-            miso &= sampled_word(word, bits, late == MASTER_SHIFTED, s.last)
+            miso &= sampled_word(word, bits, True, s.last) if late == MASTER_SHIFTED else word
             s.last = word
         if len(selected) > 1:
             flags |= COLLISION
@@ -163,9 +176,9 @@ class SpiMasterEndpoint:
                 if flip:
                     miso ^= flip
                     flags |= INJECTED
-        names = "+".join(s.name for s in selected)
-        self._emit(Record(self._now(), SPI, self.link, self.master, flags,
-                          (mosi, miso, names, bits, mode)))
+        if self._emit is not None:
+            self._emit(Record(self._now(), SPI, self.link, self.master, flags,
+                              (mosi, miso, self._names, bits, mode)))
         return miso
 
 

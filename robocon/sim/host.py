@@ -82,7 +82,7 @@ class BoardHost:
         """A device on this board's own SPI bus (the ADS1255): its frames never leave the board."""
         name, pin = dev["name"], dev["cs"]
         level = self._pin_level(pin)
-        endpoint = SpiMasterEndpoint(f"{self.name}.{dev['spi']}", self.name, emit=lambda rec: None,
+        endpoint = SpiMasterEndpoint(f"{self.name}.{dev['spi']}", self.name, emit=None,
                                      now=lambda: self.mcu.now, ssel_level=lambda _slave: level())
         endpoint.add_local_slave(name, self.devices[name])
         self._follow_pin(pin, lambda lvl: endpoint.ssel_changed(name, lvl))

@@ -20,6 +20,11 @@ class Host:
         self.ep.add_remote_slave("gyro")
         self.ep.add_remote_slave("main")
 
+    def select(self, slave, level):
+        """The select pin changes, and the host reports it, as BoardHost does."""
+        self.ssel[slave] = level
+        self.ep.ssel_changed(slave, level)
+
 
 class Counter:
     """A local slave device answering an incrementing count in mode 1."""
@@ -44,7 +49,7 @@ def test_selected_remote_slave_answers_loaded_words_in_order_then_stale():
     h = Host()
     for w in (0x11, 0x22):
         h.ep.on_remote("main", ("load", w))
-    h.ssel["main"] = 0
+    h.select("main", 0)
     got = [h.ep.transfer(0xA0 + i, 8, 0, HZ) for i in range(3)]
     assert got == [0x11, 0x22, 0x22]  # empty FIFO: the last word again
     assert [r.flags for r in h.records] == [0, 0, STALE]
@@ -61,7 +66,8 @@ def test_two_selected_slaves_wired_and_with_collision():
     h = Host()
     h.ep.on_remote("gyro", ("load", 0xF0))
     h.ep.on_remote("main", ("load", 0x3C))
-    h.ssel["gyro"] = h.ssel["main"] = 0
+    h.select("gyro", 0)
+    h.select("main", 0)
     assert h.ep.transfer(0, 8, 0, HZ) == 0x30
     assert h.records[0].flags & COLLISION
     assert h.records[0].payload[2] == "gyro+main"
@@ -74,14 +80,14 @@ def test_mode_mismatch_master_cpha0_shifts_miso_right_by_one():
     h.ep.on_remote("main", ("cfg", 8, 1))
     h.ep.on_remote("main", ("load", 0xA5))
     h.ep.on_remote("main", ("load", 0x81))
-    h.ssel["main"] = 0
+    h.select("main", 0)
     assert h.ep.transfer(0x00, 8, 0, HZ) == 0x52  # 0xA5 >> 1, MSB 0
     assert h.ep.transfer(0x00, 8, 0, HZ) == 0xC0  # 0x81 >> 1, MSB = last bit of 0xA5
 
 
 def test_modes_0_and_3_are_compatible_and_cpol_alone_mismatches():
     h = Host()
-    h.ssel["main"] = 0
+    h.select("main", 0)
     h.ep.on_remote("main", ("cfg", 8, 3))
     h.ep.on_remote("main", ("load", 0xA5))
     assert h.ep.transfer(0, 8, 0, HZ) == 0xA5
@@ -96,8 +102,7 @@ def test_local_slave_in_mode_1_under_mode_3_master_sees_mosi_late():
     h = Host()
     dev = Counter()
     h.ep.add_local_slave("enc", dev)
-    h.ssel["enc"] = 0
-    h.ep.ssel_changed("enc", 0)
+    h.select("enc", 0)
     assert h.ep.transfer(0x81, 8, 3, HZ) == 0x41  # MISO intact
     assert h.ep.transfer(0x02, 8, 3, HZ) == 0x42
     assert dev.got == [0x40, 0x81]  # 0x81 >> 1; then 0x02 >> 1 | last MOSI bit 1 << 7
