@@ -56,12 +56,17 @@ class Link:
     def flush(self, horizon_ns: int) -> tuple[list[Delivery], list[Record]]:
         """Deliveries (sorted by time) and annotations resolved up to ``horizon_ns``."""
         out, notes = self._out, self._notes
+        if not out and not notes:
+            return _NOTHING
         self._out, self._notes = [], []
         if notes:  # one place marks every annotation, so nothing mistakes it for a node's output
             notes = [n._replace(flags=n.flags | NOTE) for n in notes]
         if len(out) > 1:
             out.sort(key=_t_of)
         return out, notes
+
+
+_NOTHING = ((), ())
 
 
 def _t_of(d: Delivery) -> int:

@@ -133,6 +133,10 @@ class Rs485Link(Link):
     # -- resolving ----------------------------------------------------------------
     def flush(self, horizon_ns: int):
         chars = self._chars
+        if not chars and len(self._de_t) <= 1 and not any(n.rx.slow for n in self._order):
+            # an idle bus: nothing to resolve or forget (a receiver's idle_from left
+            # behind only widens a later decode over idle line, which finds nothing)
+            return super().flush(horizon_ns)
         i = self._next
         while i < len(chars) and chars[i][1] <= horizon_ns:
             self._resolve(chars[i])

@@ -15,7 +15,8 @@ A cross-board effect is thus exactly one quantum late, never early; inside a
 board, timing is exact (docs/ARCHITECTURE.md).
 """
 
-from heapq import heappop, heappush, merge
+from heapq import heappop, heappush
+from itertools import chain
 from operator import itemgetter
 
 from robocon.sim.host import sensor_record
@@ -87,7 +88,9 @@ class Hub:
         if len(outputs) == 1 and not sensors:
             records = outputs[0]
         else:
-            records = list(merge(*outputs, sensors, key=_by_time))
+            # each output is in time order: a stable sort of the runs is their merge
+            # (ties keep the boards' order), done in C
+            records = sorted(chain(*outputs, sensors), key=_by_time)
         links = self.links
         for rec in records:
             link = rec.link

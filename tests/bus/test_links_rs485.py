@@ -131,7 +131,7 @@ def test_character_on_the_wire_at_the_horizon_is_held_then_delivered_at_its_time
     de(lnk, 0, "main", 1)
     t0 = MS - 20_000  # ends 66.8 us after the horizon
     tx(lnk, t0, "main", 0x31)
-    assert lnk.flush(MS) == ([], [])
+    assert [list(part) for part in lnk.flush(MS)] == [[], []]
     de(lnk, MS + 70_000, "main", 0)
     out, _ = lnk.flush(2 * MS)
     assert [(d.node, d.t_ns) for d in sorted(out)] == [
