@@ -35,6 +35,8 @@ class Spi0:
     __slots__ = (
         "_armed",
         "_bits",
+        "_frame_ns",
+        "_hz",
         "_mode",
         "busy",
         "endpoint",
@@ -68,6 +70,8 @@ class Spi0:
         self._armed = False
         self._bits = 8
         self._mode = 0
+        self._frame_ns = None
+        self._hz = 0.0
 
     def attach(self, endpoint) -> None:
         """Connect the SPI bus endpoint that answers this master's frames."""
@@ -78,8 +82,22 @@ class Spi0:
         bits = (v >> 8) & 0x0F if v & BIT_ENABLE else 8
         self._bits = bits if bits >= 8 else (16 if bits == 0 else 8)
         self._mode = (1 if v & CPHA else 0) | (2 if v & CPOL else 0)
+        self._reframe()
         if self._armed and self.spsr & MODF:
             self.spsr &= ~MODF
+
+    def _w_spccr(self, v):
+        self.spccr = v & 0xFF
+        self._reframe()
+
+    def _reframe(self) -> None:
+        """Frame length and rate, worked out when the firmware sets them, not per frame."""
+        div = self.spccr
+        if div < 8 or div & 1:
+            self._frame_ns = None  # a fault, but only if the firmware starts a frame so
+            return
+        self._hz = self.pclk / div
+        self._frame_ns = (self._bits * div * S + self.pclk // 2) // self.pclk
 
     def _r_spsr(self):
         v = self.spsr
@@ -105,36 +123,24 @@ class Spi0:
             self.spsr |= WCOL
             self._flag()
             return
-        if (
-            self.pinsel is not None
-            and self.pinsel.selected(SSEL0)
-            and not self.gpio.level(SSEL0[0])
-        ):
+        if self.pinsel is not None and self.pinsel.selected(SSEL0) and not self.gpio.level(SSEL0[0]):
             self.spsr |= MODF
             self.spcr &= ~MSTR
             return
-        div = self.spccr
-        if div < 8 or div & 1:
-            raise FirmwareFault(
-                f"{self.mcu.name}: S0SPCCR={div}, must be even and >= 8"
-            )
+        frame_ns = self._frame_ns
+        if frame_ns is None:
+            raise FirmwareFault(f"{self.mcu.name}: S0SPCCR={self.spccr}, must be even and >= 8")
         bits = self._bits
         mosi = v & ((1 << bits) - 1)
         lsbf = self.spcr & LSBF
         if lsbf:
             mosi = _reverse(mosi, bits)
-        hz = self.pclk / div
-        miso = (
-            self.endpoint.transfer(mosi, bits, self._mode, hz) if self.endpoint else 0
-        )
+        miso = self.endpoint.transfer(mosi, bits, self._mode, self._hz) if self.endpoint else 0
         if lsbf:
             miso = _reverse(miso, bits)
         self.busy = True
-        self.mcu.at(
-            self.mcu.now + (bits * div * S + self.pclk // 2) // self.pclk,
-            self._done,
-            miso,
-        )
+        mcu = self.mcu
+        mcu.at(mcu.now + frame_ns, self._done, miso)
 
     def _done(self, miso) -> None:
         self.busy = False
@@ -159,6 +165,6 @@ class Spi0:
             "S0SPCR": (lambda: self.spcr, self._w_spcr),
             "S0SPSR": (self._r_spsr, None),
             "S0SPDR": (self._r_spdr, self._w_spdr),
-            "S0SPCCR": (lambda: self.spccr, lambda v: setattr(self, "spccr", v & 0xFF)),
+            "S0SPCCR": (lambda: self.spccr, self._w_spccr),
             "S0SPINT": (lambda: self.spint, self._w_spint),
         }

@@ -108,6 +108,8 @@ class Ssp:
         )
 
     def _update_irq(self) -> None:
+        if not self.imsc and not self._line:
+            return  # every source masked, the line already low (the robot's boards poll)
         ip = (self._ris() & self.imsc) != 0
         if ip != self._line:
             self._line = ip
