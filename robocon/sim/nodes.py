@@ -16,7 +16,9 @@ aborts a match and never changes what it computes.
 import marshal
 import multiprocessing
 import os
+import select
 import signal
+import struct
 import traceback
 
 from robocon.bus.records import Record
@@ -127,23 +129,80 @@ class Watchdog:
             raise _Hung()
 
 
+_LENGTH = struct.Struct("<I")
+_READ_CHUNK = 1 << 16
+
+
+class Channel:
+    """One end of a board's pair of pipes: length-prefixed marshal messages on raw fds.
+
+    The protocol strictly alternates (a grant, then its answer), so a read never
+    meets the start of a next message. ``multiprocessing.Connection`` would build a
+    selector for every timed wait; at a thousand quanta a second and five boards
+    that was a large part of the hub's time, so the hub keeps one poll object.
+    """
+
+    __slots__ = ("rfd", "wfd", "_poll")
+
+    def __init__(self, rfd: int, wfd: int):
+        self.rfd, self.wfd = rfd, wfd
+        self._poll = select.poll()
+        self._poll.register(rfd, select.POLLIN)
+
+    def send(self, message) -> None:
+        data = marshal.dumps(message)
+        view = memoryview(_LENGTH.pack(len(data)) + data)
+        while view:
+            view = view[os.write(self.wfd, view):]
+
+    def ready(self, timeout_s: float) -> bool:
+        return bool(self._poll.poll(timeout_s * 1000.0))
+
+    def recv(self):
+        buf = os.read(self.rfd, _READ_CHUNK)
+        if len(buf) < _LENGTH.size:
+            buf += self._read_exactly(_LENGTH.size - len(buf))
+        (n,) = _LENGTH.unpack_from(buf)
+        missing = _LENGTH.size + n - len(buf)
+        if missing > 0:
+            buf += self._read_exactly(missing)
+        return marshal.loads(memoryview(buf)[_LENGTH.size:])
+
+    def _read_exactly(self, n: int) -> bytes:
+        parts = []
+        while n > 0:
+            part = os.read(self.rfd, n)
+            if not part:
+                raise EOFError("peer closed its pipe")
+            parts.append(part)
+            n -= len(part)
+        return b"".join(parts)
+
+    def close(self) -> None:
+        for fd in (self.rfd, self.wfd):
+            try:
+                os.close(fd)
+            except OSError:
+                pass
+
+
 class RemoteNode:
-    """A board in its own OS process, spoken to over a pipe."""
+    """A board in its own OS process, spoken to over a pair of pipes."""
 
     remote = True
 
-    def __init__(self, name: str, process, conn, watchdog_s: float):
+    def __init__(self, name: str, process, channel: Channel, watchdog_s: float):
         self.name = name
         self.process = process
-        self.conn = conn
+        self.channel = channel
         self.watchdog_s = watchdog_s
         self.t_granted = 0
 
     def grant(self, t_end: int, deliveries) -> None:
         self.t_granted = t_end
         try:
-            self.conn.send_bytes(marshal.dumps((t_end, deliveries)))
-        except (BrokenPipeError, OSError):
+            self.channel.send((t_end, deliveries))
+        except OSError:
             raise self._death() from None
 
     def collect(self):
@@ -165,16 +224,16 @@ class RemoteNode:
         return a
 
     def _receive(self):
-        conn = self.conn
+        channel = self.channel
         try:
-            if not conn.poll(self.watchdog_s):
+            if not channel.ready(self.watchdog_s):
                 self.kill()
                 raise BoardFault(
                     self.name,
                     self.t_granted,
                     f"no answer for {self.watchdog_s:g} s of wall time (firmware never yields?)",
                 )
-            return marshal.loads(conn.recv_bytes())
+            return channel.recv()
         except (EOFError, OSError):
             raise self._death() from None
 
@@ -195,31 +254,28 @@ class RemoteNode:
         self.process.join(2.0)
 
     def close(self) -> None:
-        try:
-            self.conn.close()
-        except OSError:
-            pass
+        self.channel.close()
         self.process.join(1.0)
         if self.process.is_alive():
             self.kill()
 
 
-def _board_process(conn, others, make_host) -> None:
+def _board_process(channel: Channel, inherited_fds, make_host) -> None:
     """Main function of a board's process: build the host, then serve grants."""
-    for other in others:
-        other.close()  # so that each board sees the hub's death as EOF on its own pipe
+    for fd in inherited_fds:
+        os.close(fd)  # so that each board sees the hub's death as EOF on its own pipe
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # the hub decides when a match stops
     host = None
     try:
         host = make_host()
-        conn.send_bytes(marshal.dumps((_READY, None, None)))
+        channel.send((_READY, None, None))
         while True:
-            t_end, deliveries = marshal.loads(conn.recv_bytes())
+            t_end, deliveries = channel.recv()
             if t_end == _REPORT_REQUEST:
-                conn.send_bytes(marshal.dumps((_REPORT, host.report(), None)))
+                channel.send((_REPORT, host.report(), None))
                 continue
             records, next_t = host.run(t_end, deliveries)
-            conn.send_bytes(marshal.dumps((_OK, [tuple(r) for r in records], next_t)))
+            channel.send((_OK, [tuple(r) for r in records], next_t))
     except (EOFError, BrokenPipeError, KeyboardInterrupt):
         return
     except Exception as exc:
@@ -227,7 +283,7 @@ def _board_process(conn, others, make_host) -> None:
         cause = f"firmware raised {type(exc).__name__}: {exc}"
         log = "".join(traceback.format_exception(exc))
         try:
-            conn.send_bytes(marshal.dumps((_ERROR, cause, (now, log))))
+            channel.send((_ERROR, cause, (now, log)))
         except OSError:
             pass
     finally:
@@ -237,11 +293,17 @@ def _board_process(conn, others, make_host) -> None:
 def start_remote(name: str, make_host, watchdog_s: float, others: list) -> RemoteNode:
     """Fork a process for board ``name``; ``make_host()`` builds its BoardHost there."""
     ctx = multiprocessing.get_context("fork")
-    parent, child = ctx.Pipe(duplex=True)
-    inherited = [parent] + [n.conn for n in others]
+    down_r, down_w = os.pipe()  # hub -> board
+    up_r, up_w = os.pipe()  # board -> hub
+    # the child closes the hub's ends of its own pipes and every other board's
+    inherited = [down_w, up_r] + [fd for n in others for fd in (n.channel.rfd, n.channel.wfd)]
     process = ctx.Process(
-        target=_board_process, args=(child, inherited, make_host), name=f"robocon-{name}", daemon=True
+        target=_board_process,
+        args=(Channel(down_r, up_w), inherited, make_host),
+        name=f"robocon-{name}",
+        daemon=True,
     )
     process.start()
-    child.close()
-    return RemoteNode(name, process, parent, watchdog_s)
+    os.close(down_r)
+    os.close(up_w)
+    return RemoteNode(name, process, Channel(up_r, down_w), watchdog_s)
