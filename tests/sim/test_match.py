@@ -1,5 +1,6 @@
 """The walking skeleton end to end: it drives, it is deterministic, and it replays."""
 
+import hashlib
 import json
 import subprocess
 import sys
@@ -114,3 +115,18 @@ def test_bad_match_options_get_one_line_and_exit_2(args, words, tmp_path):
     assert result.returncode == 2
     lines = result.stderr.strip().splitlines()
     assert len(lines) == 1 and words in lines[0] and "Traceback" not in result.stderr
+
+
+def test_the_quick_start_match_drives_two_metres_and_stops_in_ten_seconds(tmp_path):
+    """`robocon match --duration 10` as a user types it: five board processes, progress, outputs."""
+    result = _cli("match", "--duration", "10", "--out", str(tmp_path))
+    assert result.returncode == 0, result.stderr
+    assert "virtual s" in result.stderr  # the progress bar
+    s = json.loads((tmp_path / "summary.json").read_text())
+    assert s["mode"] == "multiprocess" and s["duration_s"] == 10.0 and s["quantum_us"] == 1000
+    (x0, y0, h0), (x1, y1, h1) = s["start_pose_true"], s["final_pose_true"]
+    # 2 m and no further: after the line (about 3 s) the robot stands still for 7 s
+    assert 1950 < ((x1 - x0) ** 2 + (y1 - y0) ** 2) ** 0.5 < 2050
+    ex, ey, _ = s["final_pose_estimated"]
+    assert abs(ex - x1) < 30 and abs(ey - y1) < 30
+    assert s["capture_sha256"] == hashlib.sha256((tmp_path / "capture.rbcap").read_bytes()).hexdigest()
