@@ -33,6 +33,9 @@ def _ticks(seconds: float) -> int:
 
 
 class MainFirmware:
+    #: what trace() returns: the FLS pose, the robot's own idea of where it is (4.2.2)
+    TRACE_FIELDS = ("x_mm", "y_mm", "heading_deg")
+
     def __init__(self, chip, rom=None):
         self.r = chip.regs
         rom = rom or {}
@@ -180,6 +183,10 @@ class MainFirmware:
             self.PollVision()
             left, right = self.motion.step(CONTROL_PERIOD_S)
             yield from self.SendMotorSpeeds(left, right)
+
+    def trace(self) -> tuple[float, float, float]:
+        """The pose the board host samples for the estimated path (a read, no side effect)."""
+        return self.fls.pose()
 
     def report(self) -> dict:
         return {

@@ -13,6 +13,7 @@ import importlib
 from robocon.bus.records import CFG, LOAD, RS485, SENSOR, SPI, UART, WIRE, Record
 from robocon.bus.spi import SpiMasterEndpoint
 from robocon.sim.wiring import split_end
+from robocon.units import NEVER
 
 RECORD_PORT = "__record__"  # outputs that are already Records (SPI master endpoints)
 
@@ -35,14 +36,23 @@ def load_object(spec: str):
 
 
 class BoardHost:
-    """Build one board from the wiring and run it quantum by quantum."""
+    """Build one board from the wiring and run it quantum by quantum.
 
-    def __init__(self, name: str, wiring: dict, seed: int, rom: dict | None = None):
+    With ``trace_ns`` > 0 and a firmware that has ``trace()``, the host samples
+    ``trace()`` at every multiple of ``trace_ns`` of virtual time (``take_trace``).
+    """
+
+    _trace_at = NEVER  # next virtual time to sample the firmware's trace(); NEVER: not traced
+    _traced = ()
+
+    def __init__(self, name: str, wiring: dict, seed: int, rom: dict | None = None, trace_ns: int = 0):
         spec = wiring["boards"][name]
         self._setup(name, _chip_class(spec["chip"])(name), wiring, spec.get("devices", []))
         self._wire_sensors(spec.get("sensors", {}))
         self.firmware = load_object(spec["firmware"])(self.chip, rom)
         self.mcu.start(self.firmware.main())
+        if trace_ns > 0 and hasattr(self.firmware, "trace"):
+            self._trace_ns, self._trace_at, self._traced = trace_ns, 0, []
 
     def _setup(self, name: str, chip, wiring: dict, devices) -> None:
         self.name = name
@@ -205,8 +215,32 @@ class BoardHost:
         mcu = self.mcu
         for t, port, payload in deliveries:
             mcu.deliver(t, port, payload)
+        if t_end >= self._trace_at:
+            self._sample_trace(t_end)
         mcu.run_until(t_end)
         return self._records(mcu.take_outputs()), mcu.next_time()
+
+    def _sample_trace(self, t_end: int) -> None:
+        """Sample trace() at each due time up to t_end, the chip run up to that time first.
+
+        ``run_until`` runs what lies strictly before a time, so running in two
+        pieces is running once: the board's timing and outputs are untouched. A
+        due time in quanta the hub skipped finds the board as it was (it did nothing).
+        """
+        mcu, trace, traced, at = self.mcu, self.firmware.trace, self._traced, self._trace_at
+        while at <= t_end:
+            mcu.run_until(at)
+            traced.append((at, trace()))
+            at += self._trace_ns
+        self._trace_at = at
+
+    def take_trace(self) -> list | None:
+        """The (t_ns, trace()) samples since the last call, or None."""
+        out = self._traced
+        if not out:
+            return None
+        self._traced = []
+        return out
 
     def _records(self, outputs) -> list:
         conv = self._converters

@@ -5,7 +5,9 @@ path for both modes: ``grant(t_end, deliveries)`` starts the board on a quantum
 and ``collect()`` returns its records and the time of its next own event. A
 local node does the work in ``grant``; a remote node sends the grant down a pipe
 in ``grant`` and waits for the answer in ``collect``, so that all remote boards
-of a quantum run at once.
+of a quantum run at once. ``take_trace()`` returns the board host's trace
+samples taken since the last call (a remote answer carries them as its fourth
+element), or None.
 
 A board that raises, dies or stops answering becomes a ``BoardFault`` that names
 the board, the virtual time and the cause. Stopping to answer is judged by a
@@ -73,6 +75,9 @@ class LocalNode:
     def collect(self):
         return self._result
 
+    def take_trace(self):
+        return self.host.take_trace()
+
     def run(self, t_end: int, deliveries):
         """Grant and collect at once: how the hub runs its own devices."""
         self.grant(t_end, deliveries)
@@ -138,6 +143,7 @@ class RemoteNode:
         self.conn = conn
         self.watchdog_s = watchdog_s
         self.t_granted = 0
+        self._trace = None  # trace samples that came with answers since the last take_trace()
 
     def grant(self, t_end: int, deliveries) -> None:
         self.t_granted = t_end
@@ -147,10 +153,17 @@ class RemoteNode:
             raise self._death() from None
 
     def collect(self):
-        status, a, b = self._receive()
+        answer = self._receive()
+        status, a, b = answer[:3]
         if status == _OK:
+            if answer[3] is not None:
+                self._trace = answer[3] if self._trace is None else self._trace + answer[3]
             return [Record._make(r) for r in a], b
         raise BoardFault(self.name, b[0], a, b[1])
+
+    def take_trace(self):
+        out, self._trace = self._trace, None
+        return out
 
     def wait_ready(self) -> None:
         status, a, b = self._receive()
@@ -219,7 +232,7 @@ def _board_process(conn, others, make_host) -> None:
                 conn.send_bytes(marshal.dumps((_REPORT, host.report(), None)))
                 continue
             records, next_t = host.run(t_end, deliveries)
-            conn.send_bytes(marshal.dumps((_OK, [tuple(r) for r in records], next_t)))
+            conn.send_bytes(marshal.dumps((_OK, [tuple(r) for r in records], next_t, host.take_trace())))
     except (EOFError, BrokenPipeError, KeyboardInterrupt):
         return
     except Exception as exc:
