@@ -3,7 +3,8 @@
 ``render_top_down(field, px_per_mm)`` is the floor texture (floor, zones, lines,
 obstacle footprints) shared by the drawing, the video and the camera model.
 ``draw_field`` adds the planning grid, the numbered places, block markers and
-coordinates; ``draw_trajectories`` draws paths (lists of (x, y) mm) on top.
+coordinates; ``draw_trajectories`` draws paths (lists of (x, y) mm) on top, with a
+legend (the match's trajectory.png, sim/outputs.py).
 Image rows go down as y goes down: the rival half (y > 0) is at the top.
 """
 
@@ -117,29 +118,75 @@ def draw_field(path_png, field=None, px_per_mm: float = 0.1) -> np.ndarray:
     return img
 
 
-def draw_trajectories(path_png, paths: dict, field=None, px_per_mm: float = 0.1, colours: dict | None = None) -> np.ndarray:
-    """Draw ``paths`` (name -> list of (x, y) mm) on the field and write the PNG.
+LEGEND_W_PX = 260  # white panel right of the field for the legend
+DASH_PX = (10, 7)  # on, off lengths of a dashed path
 
-    A name ending in "(est)" or "_est" is drawn dashed: by convention the
-    estimated path of a robot whose true path has the same stem.
+
+def dashed_polyline(img, pts: np.ndarray, colour, thickness: int) -> None:
+    """A dashed polyline with dashes of constant length in pixels, whatever the sample spacing."""
+    on, off = DASH_PX
+    period = on + off
+    a = pts.astype(np.float64)
+    seg = np.diff(a, axis=0)
+    lengths = np.hypot(seg[:, 0], seg[:, 1])
+    s0 = 0.0  # arc length at the start of the segment
+    for (p, d, n) in zip(a[:-1], seg, lengths):
+        s = s0
+        while n > 0 and s < s0 + n:
+            phase = s % period
+            if phase < on:
+                e = min(s0 + n, s + on - phase)
+                u0, u1 = (s - s0) / n, (e - s0) / n
+                q0, q1 = p + d * u0, p + d * u1
+                cv2.line(img, (int(round(q0[0])), int(round(q0[1]))), (int(round(q1[0])), int(round(q1[1]))),
+                         colour, thickness, cv2.LINE_AA)
+                s = e
+            else:
+                s += period - phase
+        s0 += n
+
+
+def draw_trajectories(path_png, paths: dict, field=None, px_per_mm: float = 0.1, colours: dict | None = None,
+                      title: str | None = None) -> np.ndarray:
+    """Draw ``paths`` (name -> list of (x, y) mm) on the field with a legend, and write the PNG.
+
+    A name ending in "(est)" or "_est" is drawn dashed and thin over the others: by
+    convention the estimated path of a robot whose true path has the same stem
+    (drawn solid and wide, so that the truth still shows where the two agree). A
+    path starts at a dot and ends at a cross. The legend is a panel right of the
+    field, so field pixels keep the coordinates of ``Canvas(field, px_per_mm, 60)``.
     """
     field = field if field is not None else load_field()
-    img, cv = _base(field, px_per_mm)
+    base, cv = _base(field, px_per_mm)
+    h, w = base.shape[:2]
+    img = np.full((h, w + LEGEND_W_PX, 3), 255, np.uint8)
+    img[:, :w] = base
     colours = colours or {}
-    legend_y = 40
+    entries = []
     for i, (name, pts) in enumerate(paths.items()):
-        col = tuple(colours.get(name, PATH_COLOURS[i % len(PATH_COLOURS)]))
-        pts = [p[:2] for p in pts]
+        col = tuple(int(c) for c in colours.get(name, PATH_COLOURS[i % len(PATH_COLOURS)]))
+        entries.append((name, [p[:2] for p in pts], col, name.endswith("(est)") or name.endswith("_est")))
+    for name, pts, col, est in sorted(entries, key=lambda e: e[3]):  # estimates last, on top
         if len(pts) >= 2:
             p = cv.pts(pts)
-            if name.endswith("(est)") or name.endswith("_est"):
-                for k in range(0, len(p) - 1, 2):
-                    cv2.line(img, tuple(p[k]), tuple(p[k + 1]), col, 2, cv2.LINE_AA)
+            if est:
+                dashed_polyline(img, p, col, 2)
             else:
-                cv2.polylines(img, [p], False, col, 2, cv2.LINE_AA)
-            cv2.circle(img, tuple(p[0]), 5, col, -1)
-            cv2.drawMarker(img, tuple(p[-1]), col, cv2.MARKER_TILTED_CROSS, 12, 2)
-        cv2.putText(img, name, (cv.w - 200, legend_y), cv2.FONT_HERSHEY_SIMPLEX, 0.5, col, 2, cv2.LINE_AA)
-        legend_y += 20
+                cv2.polylines(img, [p], False, col, 4, cv2.LINE_8)
+            cv2.circle(img, tuple(int(v) for v in p[0]), 6, col, -1)
+            cv2.drawMarker(img, tuple(int(v) for v in p[-1]), col, cv2.MARKER_TILTED_CROSS, 14, 2)
+    x0, y = w + 10, 30
+    if title:
+        cv2.putText(img, title, (x0, y), cv2.FONT_HERSHEY_SIMPLEX, 0.5, (0, 0, 0), 1, cv2.LINE_AA)
+        y += 30
+    for name, _pts, col, est in entries:
+        sample = np.array([[x0, y - 5], [x0 + 40, y - 5]])
+        if est:
+            dashed_polyline(img, sample, col, 2)
+        else:
+            cv2.line(img, tuple(sample[0]), tuple(sample[1]), col, 4)
+        cv2.putText(img, name, (x0 + 50, y), cv2.FONT_HERSHEY_SIMPLEX, 0.5, (0, 0, 0), 1, cv2.LINE_AA)
+        y += 24
+    cv2.putText(img, "dot: start, cross: end", (x0, y + 10), cv2.FONT_HERSHEY_SIMPLEX, 0.4, (80, 80, 80), 1, cv2.LINE_AA)
     cv2.imwrite(str(Path(path_png)), img)
     return img

@@ -39,7 +39,10 @@ class Referee:
             return "own"
         return world.others[robot].side
 
-    def update(self, t_ns: int, world) -> None:
+    def update(self, t_ns: int, world) -> list[dict]:
+        """Judge the world's take/place events since the last call and the clock at t_ns;
+        returns the new timeline events."""
+        first = len(self._events)
         log = world.block_log
         while self._seen < len(log):
             e = log[self._seen]
@@ -64,6 +67,7 @@ class Referee:
         if not self._ended and t_ns >= self.end_ns:
             self._ended = True
             self._events.append({"t_ns": self.end_ns, "event": "match_end", "score": dict(self._score)})
+        return self._events[first:]
 
     def retry(self, t_ns: int, side: str, robot: str = "robot", reason: str = "") -> None:
         self._events.append({"t_ns": t_ns, "event": "retry", "side": side, "robot": robot, "reason": reason})

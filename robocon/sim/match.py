@@ -1,9 +1,16 @@
 """Run a match: build the world, the boards and the links, run the hub, write the results.
 
 `run_match` is what `robocon match` calls and what tests and campaigns call in
-process. It writes ``capture.rbcap`` and ``summary.json`` into the output folder
-and returns the summary. A board failure stops the match with a ``BoardFault``
-after the capture (up to that point) and the summary have been written.
+process. It writes into the output folder ``capture.rbcap``, the world log
+``world.jsonl`` (sim/worldlog.py), ``summary.json`` (with the referee's timeline
+and score), ``trajectory.png`` and, with ``video``, ``match.mp4``; the pictures
+are drawn afterwards from the capture's header and the world log (sim/outputs.py).
+It returns the summary. A board failure stops the match with a ``BoardFault``
+after the capture, the world log (up to that point) and the summary have been written.
+
+The referee keeps the contest's clock (3 minutes, field/referee.py) whatever the
+run length ``duration_s``: a shorter run ends before the referee's ``match_end``
+(its summary says ``"ended": false``), a longer one scores nothing after it.
 """
 
 import hashlib
@@ -17,8 +24,9 @@ from robocon.bus.capture import CaptureWriter
 from robocon.bus.faults import check_fault_links, parse_fault_specs
 from robocon.bus.link import make_link
 from robocon.sim import wiring as wiring_mod
+from robocon.sim import worldlog
 from robocon.sim.devices import DeviceHost
-from robocon.sim.host import BoardHost
+from robocon.sim.host import BoardHost, load_object
 from robocon.sim.hub import Hub
 from robocon.sim.nodes import (
     DEFAULT_WATCHDOG_S,
@@ -48,6 +56,7 @@ class MatchConfig:
     wiring: str | None = None
     world: dict = field(default_factory=dict)
     watchdog_s: float = DEFAULT_WATCHDOG_S
+    video: bool = False
 
     def check(self) -> None:
         if self.mode not in MODES:
@@ -63,7 +72,7 @@ class MatchConfig:
     def simulated(self) -> dict:
         """The part of the configuration that decides what the match computes.
 
-        Mode, output folder and watchdog are left out: they must not change a
+        Mode, output folder, watchdog and video are left out: they must not change a
         single byte of the capture.
         """
         return {
@@ -94,11 +103,16 @@ def _world(cfg: MatchConfig):
 
 
 class Match:
-    """One match's parts, built from a configuration; `run()` runs it to the end."""
+    """One match's parts, built from a configuration; `run()` runs it to the end.
 
-    def __init__(self, cfg: MatchConfig, capture_path: Path | None, sink=None):
+    With ``trace_ns`` > 0 the boards whose firmware has ``trace()`` (``self.traced``)
+    are sampled every ``trace_ns`` (BoardHost); a replay leaves it 0.
+    """
+
+    def __init__(self, cfg: MatchConfig, capture_path: Path | None, sink=None, trace_ns: int = 0):
         cfg.check()
         self.cfg = cfg
+        self.trace_ns = trace_ns
         if isinstance(cfg.wiring, dict):  # a replay hands over the recorded wiring
             self.wiring = cfg.wiring
             wiring_mod.check(self.wiring, "recorded wiring")
@@ -113,6 +127,12 @@ class Match:
         self.quantum = cfg.quantum_us * US
         self.links = [make_link(spec, faults, cfg.seed) for spec in self.wiring["links"]]
         self.rom = {"start_pose": list(self.world.true_pose())}  # the team puts the robot on its start mark
+        self.traced = {}  # board -> the names of its trace() values
+        if trace_ns > 0:
+            for name, spec in sorted(self.wiring["boards"].items()):
+                cls = load_object(spec["firmware"])
+                if hasattr(cls, "trace"):
+                    self.traced[name] = tuple(getattr(cls, "TRACE_FIELDS", ()))
         header = {
             "seed": cfg.seed,
             "config": cfg.simulated(),
@@ -152,8 +172,8 @@ class Match:
         self.hub = Hub(self.boards, devices, self.links, self.world, self.capture, self.quantum)
 
     def _maker(self, name: str):
-        wiring, seed, rom = self.wiring, self.cfg.seed, self.rom
-        return lambda: BoardHost(name, wiring, seed, rom)
+        wiring, seed, rom, trace_ns = self.wiring, self.cfg.seed, self.rom, self.trace_ns
+        return lambda: BoardHost(name, wiring, seed, rom, trace_ns)
 
     def close(self) -> None:
         if self.watchdog is not None:
@@ -163,29 +183,88 @@ class Match:
         self.capture.close()
 
 
+CAPTURE_NAME, SUMMARY_NAME = "capture.rbcap", "summary.json"
+
+
+class _Recorder:
+    """The hub's per-quantum callback: board traces go to the world log as they
+    arrive; every sample period the world is sampled and the referee judges."""
+
+    def __init__(self, match: Match, log: worldlog.WorldLogWriter, referee, period_ns: int):
+        self.match, self.world, self.log, self.referee, self.period = match, match.world, log, referee, period_ns
+        self.traced = []
+        self.next_t = period_ns
+
+    def begin(self) -> None:
+        """After the boards have started: the sample at time 0."""
+        self.traced = [node for node in self.match.boards if node.name in self.match.traced]
+        self.sample(0)
+
+    def __call__(self, t: int) -> None:
+        for node in self.traced:
+            samples = node.take_trace()
+            if samples:
+                self.log.trace(node.name, samples)
+        if t >= self.next_t:
+            self.sample(t)
+            self.next_t = t + self.period
+
+    def sample(self, t: int) -> None:
+        self.log.world(t, self.world)
+        events = self.referee.update(t, self.world)
+        if events:
+            self.log.referee(events)
+
+    def finish(self, final_traces: dict) -> None:
+        """Close the log at the world's last time: a last world sample and a last trace
+        sample (from the board's report) if the sampling grid did not end there."""
+        t = self.world.time_ns
+        if self.log.last_world_t != t:
+            self.sample(t)
+        for board, values in final_traces.items():
+            if self.log.last_trace_t.get(board) != t:
+                self.log.trace(board, [(t, values)])
+        self.log.close()
+
+
 def run_match(cfg: MatchConfig, progress=None) -> dict:
     """Run a whole match; returns the summary (also written to ``<out>/summary.json``)."""
+    from robocon.field.referee import Referee
+    from robocon.sim import outputs
+
     out = Path(cfg.out)
     out.mkdir(parents=True, exist_ok=True)
-    capture_path = out / "capture.rbcap"
+    capture_path = out / CAPTURE_NAME
     wall_start = time.perf_counter()
-    match = Match(cfg, capture_path)
+    period = worldlog.sample_period(cfg.quantum_us * US)
+    match = Match(cfg, capture_path, trace_ns=period)
+    referee = Referee(match.world.field)
+    log = worldlog.WorldLogWriter(out / worldlog.WORLDLOG_NAME, match.world, period, match.traced)
+    recorder = _Recorder(match, log, referee, period)
     fault = None
+    estimated = None
     try:
         match.start()
         start_pose = match.world.true_pose()
+        recorder.begin()
+        tick = recorder if progress is None else lambda t: (recorder(t), progress(t))
         wall_loop = time.perf_counter()
         duration_ns = round(cfg.duration_s * S / match.quantum) * match.quantum
         try:
-            match.hub.run(duration_ns, progress)
+            match.hub.run(duration_ns, tick)
         except BoardFault as exc:
             fault = exc
         wall_end = time.perf_counter()
         estimated = _estimated_pose(match) if fault is None else None
     finally:
+        recorder.finish({"main": estimated} if estimated is not None and "main" in match.traced else {})
         match.close()
     virtual_s = match.hub.now / S
     loop_s = wall_end - wall_loop
+    made = {"capture": CAPTURE_NAME, "world_log": worldlog.WORLDLOG_NAME}
+    made["trajectory"] = outputs.draw_trajectory(out / worldlog.WORLDLOG_NAME, capture_path, out / outputs.TRAJECTORY_NAME).name
+    if cfg.video:
+        made["video"] = outputs.write_video(out / worldlog.WORLDLOG_NAME, capture_path, out / outputs.VIDEO_NAME).name
     summary = {
         "seed": cfg.seed,
         "duration_s": virtual_s,
@@ -194,15 +273,22 @@ def run_match(cfg: MatchConfig, progress=None) -> dict:
         "wall_s": round(wall_end - wall_start, 3),
         "startup_s": round(wall_loop - wall_start, 3),
         "realtime_factor": round(virtual_s / loop_s, 2) if loop_s > 0 else None,
-        "start_pose_true": _rounded(start_pose),
-        "final_pose_true": _rounded(match.world.true_pose()),
-        "final_pose_estimated": _rounded(estimated) if estimated else None,
+        "start_pose_true": worldlog.rounded(start_pose),
+        "final_pose_true": worldlog.rounded(match.world.true_pose()),
+        "final_pose_estimated": worldlog.rounded(estimated) if estimated else None,
         "records": match.hub.records_written,
         "capture_sha256": _sha256(capture_path),
+        "referee": {
+            "clock_s": referee.config["duration_s"],
+            "ended": referee.over,
+            "score": referee.score(),
+            "timeline": referee.events(),
+        },
+        "outputs": made,
     }
     if fault is not None:
         summary["error"] = {"board": fault.board, "t_ns": fault.t_ns, "cause": fault.cause}
-    (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
+    (out / SUMMARY_NAME).write_text(json.dumps(summary, indent=2) + "\n")
     if fault is not None:
         if fault.log:
             (out / "fault.log").write_text(fault.log)
@@ -216,10 +302,6 @@ def _estimated_pose(match: Match):
             pose = node.report().get("pose")
             return tuple(pose) if pose else None
     return None
-
-
-def _rounded(pose):
-    return [round(float(v), 3) for v in pose]
 
 
 def _sha256(path: Path) -> str:

@@ -1,0 +1,109 @@
+"""The match's pictures, drawn after the match from its capture header and its world log.
+
+Nothing here simulates: the field file, the world configuration and the seed come
+from the capture header, every state from the world log (sim/worldlog.py).
+
+- ``draw_trajectory``: trajectory.png, the field (draw.draw_field's drawing) with
+  our robot's true path, its estimated path (the main board's trace) and the paths
+  of the other robots, with a legend.
+- ``write_video``: match.mp4, a top-down frame every ``FRAME_NS`` of virtual time
+  (25 fps: it plays in real time) with the robot's camera view. The camera frame is
+  rendered by a World that is posed at each logged state and never stepped, so it
+  is the picture the camera model (field/camera.py) gives of exactly that state.
+"""
+
+from math import radians
+from pathlib import Path
+
+from robocon.bus.capture import CaptureReader
+from robocon.field.draw import draw_trajectories
+from robocon.field.layout import load_field
+from robocon.field.video import TopDownVideo
+from robocon.sim.worldlog import WorldLogReader
+from robocon.units import MS, S
+
+TRAJECTORY_NAME = "trajectory.png"
+VIDEO_NAME = "match.mp4"
+FRAME_NS = 40 * MS
+ESTIMATED_BOARD = "main"  # whose trace is our robot's estimated pose
+TRUE_BGR, EST_BGR = (0, 0, 255), (255, 255, 0)
+#: other robots' path colours: none close to ours, nor to the floor, the lines, the zones and the places
+OTHER_BGR = [(200, 0, 200), (0, 0, 0), (0, 255, 255), (180, 130, 255), (20, 70, 140), (90, 90, 90)]
+
+
+def _field(header: dict):
+    return load_field(header["config"]["world"].get("field"))
+
+
+def frame_period(period_ns: int) -> int:
+    """The video's frame period: the multiple of the world log's period nearest FRAME_NS."""
+    return period_ns * max(1, round(FRAME_NS / period_ns))
+
+
+def path_colours(robots) -> dict:
+    """Legend name -> colour: our robot's true and estimated paths, then the others in order."""
+    out = {"robot (true)": TRUE_BGR, "robot (est)": EST_BGR}
+    others = [r for r in robots if r != "robot"]
+    out.update({name: OTHER_BGR[i % len(OTHER_BGR)] for i, name in enumerate(others)})
+    return out
+
+
+def draw_trajectory(log_path, capture_path, png_path) -> Path:
+    header = CaptureReader(capture_path).header
+    log = WorldLogReader(log_path)
+    paths = {name: [] for name in log.robots}
+    for sample in log.world():
+        for name, pose in sample.poses.items():
+            paths[name].append(pose[:2])
+    legend = {"robot (true)": paths.pop("robot"), "robot (est)": [v[:2] for _t, v in log.trace(ESTIMATED_BOARD)]}
+    legend.update(paths)
+    title = f"seed {header['seed']}, {header['config']['duration_s']:g} s"
+    draw_trajectories(png_path, legend, _field(header), colours=path_colours(log.robots), title=title)
+    return Path(png_path)
+
+
+def _pose_world(world, sample) -> None:
+    """Put every body and block of ``world`` where the sample says (no physics step)."""
+    for name, (x, y, hdg) in sample.poses.items():
+        body = world.robot.body if name == "robot" else world.others[name].body
+        body.position = (x, y)
+        body.angle = radians(hdg)
+    for name, (x, y, holder) in sample.blocks.items():
+        world.blocks[name][:] = [x, y, holder]
+
+
+def write_video(log_path, capture_path, video_path) -> Path:
+    from robocon.field.world import World
+
+    header = CaptureReader(capture_path).header
+    log = WorldLogReader(log_path)
+    world = World(header["config"]["world"], seed=header["seed"])
+    frame_ns = frame_period(log.period_ns)
+    robots = log.header["robots"]
+    outlines = {r["name"]: tuple(r["outline_mm"]) for r in robots}
+    colours = {r["name"]: tuple(r["colour"]) for r in robots if r["colour"] is not None}
+    block_colour = {b["name"]: b["colour"] for b in log.header["blocks"]}
+    estimates = log.trace(ESTIMATED_BOARD)
+    events = log.referee()
+    pending_est = next(estimates, None)
+    event = next(events, None)
+    score = {"own": 0, "rival": 0}
+    shown_est = None
+    with TopDownVideo(video_path, world.field, fps=S / frame_ns, outlines=outlines, colours=colours) as video:
+        for sample in log.world():
+            t = sample.t_ns
+            if t % frame_ns:
+                continue
+            while pending_est is not None and pending_est[0] <= t:
+                shown_est = pending_est[1]
+                pending_est = next(estimates, None)
+            while event is not None and event["t"] <= t:
+                if "points" in event:
+                    score[event["side"]] += event["points"]
+                event = next(events, None)
+            _pose_world(world, sample)
+            blocks = {n: (x, y, block_colour[n]) for n, (x, y, _holder) in sample.blocks.items()}
+            text = [f"score own {score['own']} : {score['rival']} rival",
+                    "red: our robot, ring: its estimate"]
+            video.write(sample.poses, world.render_camera(t), t, blocks, shown_est, text)
+    return Path(video_path)
