@@ -25,11 +25,15 @@ def _command(sub, name: str, help: str, description: str, epilog: str) -> argpar
 
 
 def _add_match(sub):
-    p = _command(sub, "match", "run a match and write capture.rbcap and summary.json",
-                 "Run a match of the whole robot on virtual time.",
-                 "example: robocon match --duration 10 --seed 3 --out out/ --fault rs485:ber=1e-4")
+    p = _command(sub, "match", "run a match; write its capture, world log, summary and pictures",
+                 "Run a match of the whole robot on virtual time. Writes to --out: capture.rbcap (every "
+                 "record between the boards), world.jsonl (the world log: true poses, blocks, estimated "
+                 "pose, referee events), summary.json (final poses, referee timeline and score), "
+                 "trajectory.png (true, estimated and other robots' paths) and, with --video, match.mp4.",
+                 "example: robocon match --duration 10 --seed 3 --out out/ --fault rs485:ber=1e-4 --video")
     p.add_argument("--seed", type=int, default=0, help="match seed (default 0)")
-    p.add_argument("--duration", type=float, default=10.0, help="virtual seconds to run (default 10)")
+    p.add_argument("--duration", type=float, default=10.0,
+                   help="virtual seconds to run (default 10); the referee keeps its own 3-minute clock")
     p.add_argument("--out", default="out", help="output folder (default ./out/)")
     p.add_argument("--mode", default="multiprocess", help="multiprocess (default) or inprocess")
     p.add_argument("--quantum-us", type=int, default=1000, help="lockstep quantum, 50..5000 us (default 1000)")
@@ -43,6 +47,8 @@ def _add_match(sub):
     p.add_argument("--wiring", help="wiring file (default: the package's wiring.toml)")
     p.add_argument("--watchdog", type=float, default=10.0, help="wall seconds a board may go silent (default 10)")
     p.add_argument("--no-progress", action="store_true", help="do not show the progress bar")
+    p.add_argument("--video", action="store_true",
+                   help="also write match.mp4: top-down view, 25 fps of virtual time, with the robot's camera")
     p.set_defaults(func=_cmd_match)
 
 
@@ -59,16 +65,19 @@ def _cmd_match(args) -> int:
         out=args.out,
         wiring=args.wiring,
         watchdog_s=args.watchdog,
+        video=args.video,
     )
     cfg.check()
     with ProgressBar(cfg.duration_s, enabled=not args.no_progress) as bar:
         summary = run_match(cfg, progress=bar.update)
     pose = summary["final_pose_true"]
     est = summary["final_pose_estimated"]
+    score = summary["referee"]["score"]
+    files = ", ".join(f"{args.out}/{name}" for name in [*summary["outputs"].values(), "summary.json"])
     print(
         f"match done: {summary['duration_s']:g} s virtual in {summary['wall_s']:g} s wall "
         f"({summary['realtime_factor']}x real time); final pose true {pose}, estimated {est}; "
-        f"wrote {args.out}/capture.rbcap and {args.out}/summary.json"
+        f"score own {score['own']} : {score['rival']} rival; wrote {files}"
     )
     return EXIT_OK
 

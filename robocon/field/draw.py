@@ -119,7 +119,8 @@ def draw_field(path_png, field=None, px_per_mm: float = 0.1) -> np.ndarray:
 
 
 LEGEND_W_PX = 260  # white panel right of the field for the legend
-DASH_PX = (10, 7)  # on, off lengths of a dashed path
+DASH_PX = (10, 7)  # on, off lengths of a dashed path (2 px wide)
+TRUE_PATH_PX = 6  # a solid path: wide enough to show on both sides of a dashed estimate over it
 
 
 def dashed_polyline(img, pts: np.ndarray, colour, thickness: int) -> None:
@@ -139,7 +140,7 @@ def dashed_polyline(img, pts: np.ndarray, colour, thickness: int) -> None:
                 u0, u1 = (s - s0) / n, (e - s0) / n
                 q0, q1 = p + d * u0, p + d * u1
                 cv2.line(img, (int(round(q0[0])), int(round(q0[1]))), (int(round(q1[0])), int(round(q1[1]))),
-                         colour, thickness, cv2.LINE_AA)
+                         colour, thickness, cv2.LINE_8)
                 s = e
             else:
                 s += period - phase
@@ -169,12 +170,15 @@ def draw_trajectories(path_png, paths: dict, field=None, px_per_mm: float = 0.1,
     for name, pts, col, est in sorted(entries, key=lambda e: e[3]):  # estimates last, on top
         if len(pts) >= 2:
             p = cv.pts(pts)
-            if est:
+            first, last = tuple(int(v) for v in p[0]), tuple(int(v) for v in p[-1])
+            if est:  # hollow markers: the true path's start and end show through
                 dashed_polyline(img, p, col, 2)
+                cv2.circle(img, first, 9, col, 2, cv2.LINE_AA)
+                cv2.drawMarker(img, last, col, cv2.MARKER_TILTED_CROSS, 20, 1)
             else:
-                cv2.polylines(img, [p], False, col, 4, cv2.LINE_8)
-            cv2.circle(img, tuple(int(v) for v in p[0]), 6, col, -1)
-            cv2.drawMarker(img, tuple(int(v) for v in p[-1]), col, cv2.MARKER_TILTED_CROSS, 14, 2)
+                cv2.polylines(img, [p], False, col, TRUE_PATH_PX, cv2.LINE_8)
+                cv2.circle(img, first, 6, col, -1)
+                cv2.drawMarker(img, last, col, cv2.MARKER_TILTED_CROSS, 14, 2)
     x0, y = w + 10, 30
     if title:
         cv2.putText(img, title, (x0, y), cv2.FONT_HERSHEY_SIMPLEX, 0.5, (0, 0, 0), 1, cv2.LINE_AA)
@@ -184,7 +188,7 @@ def draw_trajectories(path_png, paths: dict, field=None, px_per_mm: float = 0.1,
         if est:
             dashed_polyline(img, sample, col, 2)
         else:
-            cv2.line(img, tuple(sample[0]), tuple(sample[1]), col, 4)
+            cv2.line(img, tuple(sample[0]), tuple(sample[1]), col, TRUE_PATH_PX)
         cv2.putText(img, name, (x0 + 50, y), cv2.FONT_HERSHEY_SIMPLEX, 0.5, (0, 0, 0), 1, cv2.LINE_AA)
         y += 24
     cv2.putText(img, "dot: start, cross: end", (x0, y + 10), cv2.FONT_HERSHEY_SIMPLEX, 0.4, (80, 80, 80), 1, cv2.LINE_AA)

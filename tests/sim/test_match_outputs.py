@@ -1,0 +1,186 @@
+"""What a match leaves in --out besides the capture: world log, trajectory.png, video, referee."""
+
+import json
+
+import cv2
+import numpy as np
+import pytest
+
+from robocon.bus.capture import CaptureReader
+from robocon.cli import main as cli_main
+from robocon.field.draw import Canvas
+from robocon.field.layout import load_field
+from robocon.field.world import World
+from robocon.sim import outputs
+from robocon.sim.match import Match, MatchConfig, run_match
+from robocon.sim.worldlog import WorldLogError, WorldLogReader, WorldLogWriter
+from robocon.units import MS, S
+
+DURATION_S = 1.5
+#: the rival's automatic robot starts with its gripper point on white_rival_1, takes it at 0.5 s
+#: and drives off with it; the bridge car drives along the own start zone
+OTHERS = {
+    "rival_auto": {"side": "rival", "start": [1500.0, 3050.0, 90.0],
+                   "script": [{"op": "wait", "s": 0.5}, {"op": "take", "block": "white_rival_1"},
+                              {"op": "goto", "to": [2500.0, 3050.0], "speed": 1000.0}, {"op": "wait", "s": 1e9}]},
+    "bridge_car": {"side": "own", "script": [{"op": "goto", "to": [5200.0, -4350.0], "speed": 1000.0},
+                                              {"op": "wait", "s": 1e9}]},
+}
+
+
+def _cfg(out, mode="inprocess", video=False, duration_s=DURATION_S):
+    return MatchConfig(duration_s=duration_s, mode=mode, out=str(out), video=video, world={"others": OTHERS})
+
+
+@pytest.fixture(scope="module")
+def match(tmp_path_factory):
+    out = tmp_path_factory.mktemp("outputs")
+    return out, run_match(_cfg(out, video=True))
+
+
+def _log(out):
+    return WorldLogReader(out / "world.jsonl")
+
+
+def _hits(img, pts, colour, cv, r=2):
+    """Fraction of the distinct pixels of ``pts`` (field mm) with ``colour`` within r px."""
+    px = {cv.px(x, y) for x, y in pts}
+    hit = 0
+    for u, v in px:
+        patch = img[v - r:v + r + 1, u - r:u + r + 1]
+        hit += bool((patch == colour).all(axis=2).any())
+    return hit / len(px)
+
+
+def test_trajectory_png_shows_each_path_where_that_robot_went(match):
+    out, _ = match
+    img = cv2.imread(str(out / "trajectory.png"))
+    cv = Canvas(load_field(), 0.1, 60)
+    samples = list(_log(out).world())
+    ours = [s.poses["robot"][:2] for s in samples]
+    rival = [s.poses["rival_auto"][:2] for s in samples]
+    assert abs(ours[-1][1] - ours[0][1]) > 400  # it did drive
+    colours = outputs.path_colours(_log(out).robots)
+    assert _hits(img, ours, outputs.TRUE_BGR, cv) >= 0.95
+    assert _hits(img, [(x + 1000.0, y) for x, y in ours], outputs.TRUE_BGR, cv) == 0.0  # and nowhere else
+    assert _hits(img, [v[:2] for _t, v in _log(out).trace("main")], outputs.EST_BGR, cv) >= 0.5  # dashed
+    assert _hits(img, rival, colours["rival_auto"], cv) >= 0.95
+    legend = img[:, cv.w:]  # the legend panel right of the field names every path in its colour
+    for name in ("robot (true)", "robot (est)", "rival_auto", "bridge_car"):
+        assert (legend == colours[name]).all(axis=2).sum() > 20, name
+
+
+def test_world_log_streams_every_sample_and_ends_at_the_summary_pose(match):
+    out, s = match
+    log = _log(out)
+    assert log.robots == ["robot", "rival_auto", "bridge_car"] and log.period_ns == 20 * MS
+    samples = list(log.world())
+    assert [x.t_ns for x in samples] == list(range(0, round(DURATION_S * S) + 1, 20 * MS))
+    assert list(samples[0].poses["robot"]) == s["start_pose_true"]
+    assert list(samples[-1].poses["robot"]) == s["final_pose_true"]
+    # the taken block rides at the rival's gripper, 450 mm ahead of its centre
+    x, y, holder = samples[-1].blocks["white_rival_1"]
+    rx, ry, rh = samples[-1].poses["rival_auto"]
+    assert holder == "rival_auto" and x > 1700.0
+    assert abs(np.hypot(x - rx, y - ry) - 450.0) < 1.0
+    assert samples[0].blocks["white_rival_1"] == (1500.0, 3500.0, None)
+
+
+def test_estimated_trace_follows_the_true_path_and_ends_at_the_summary_estimate(match):
+    out, s = match
+    log = _log(out)
+    trace = list(log.trace("main"))
+    assert [t for t, _v in trace] == list(range(0, round(DURATION_S * S) + 1, 20 * MS))
+    assert list(trace[-1][1]) == s["final_pose_estimated"]
+    assert list(trace[0][1]) == s["start_pose_true"]  # the ROM start pose
+    truth = {x.t_ns: x.poses["robot"] for x in log.world()}
+    for t, (ex, ey, eh) in trace:
+        tx, ty, th = truth[t]
+        assert np.hypot(ex - tx, ey - ty) < 30.0 and abs(eh - th) < 1.0, t
+
+
+def test_video_opens_again_with_a_frame_every_40_ms_and_the_camera_inset(match):
+    out, s = match
+    cap = cv2.VideoCapture(str(out / "match.mp4"))
+    assert cap.isOpened() and cap.get(cv2.CAP_PROP_FPS) == pytest.approx(25.0)
+    frames = []
+    while True:
+        ok, frame = cap.read()
+        if not ok:
+            break
+        frames.append(frame)
+    assert len(frames) == round(DURATION_S * S) // (40 * MS) + 1 == 38
+    inset = frames[-1][6:246, -326:-6].astype(int)
+    assert inset.std() > 20  # the camera's view of the field (lines on the board), not an empty panel
+    assert s["outputs"]["video"] == "match.mp4"
+
+
+def test_referee_timeline_and_score_are_in_the_summary(match):
+    out, s = match
+    ref = s["referee"]
+    assert ref["score"] == {"own": 0, "rival": 4}
+    take = [e for e in ref["timeline"] if e["event"] == "take"]
+    assert len(take) == 1
+    e = take[0]
+    assert (e["side"], e["robot"], e["block"], e["points"]) == ("rival", "rival_auto", "white_rival_1", 4)
+    assert 0.5 * S <= e["t_ns"] <= 0.52 * S
+    assert ref["clock_s"] == 180.0 and ref["ended"] is False  # a 1.5 s run ends before the referee's clock
+    assert json.loads((out / "summary.json").read_text())["referee"] == ref
+    assert list(_log(out).referee()) == [{"t": e["t_ns"], **{k: v for k, v in e.items() if k != "t_ns"}}]
+
+
+def test_capture_and_world_log_identical_without_video_and_in_multiprocess(match, tmp_path):
+    out, s = match
+    for mode in ("inprocess", "multiprocess"):
+        other = run_match(_cfg(tmp_path / mode, mode=mode))
+        assert "video" not in other["outputs"]
+        assert (tmp_path / mode / "capture.rbcap").read_bytes() == (out / "capture.rbcap").read_bytes(), mode
+        assert (tmp_path / mode / "world.jsonl").read_bytes() == (out / "world.jsonl").read_bytes(), mode
+
+
+def test_tracing_at_any_period_leaves_the_capture_untouched(tmp_path):
+    """A trace period that is no multiple of the quantum splits the boards' quanta: still the same bytes."""
+    records = {}
+    for trace_ns in (0, 7_300_000):
+        m = Match(_cfg(tmp_path), tmp_path / f"c{trace_ns}.rbcap", trace_ns=trace_ns)
+        m.start()
+        m.hub.run(S)
+        main = next(n for n in m.boards if n.name == "main")
+        trace = main.take_trace()
+        m.close()
+        records[trace_ns] = list(CaptureReader(tmp_path / f"c{trace_ns}.rbcap"))
+    assert trace is not None and [t for t, _v in trace] == list(range(0, S, 7_300_000))
+    assert records[0] == records[7_300_000]
+
+
+def test_world_log_writer_and_reader_round_trip(tmp_path):
+    world = World({"others": OTHERS}, seed=0)
+    path = tmp_path / "w.jsonl"
+    log = WorldLogWriter(path, world, 20 * MS, {"main": ("x_mm", "y_mm", "heading_deg")})
+    expected = []
+    for k in range(3):
+        world.step_to(k * 20 * MS)
+        log.world(world.time_ns, world)
+        expected.append({n: tuple(round(v, 3) for v in p) for n, p in world.poses().items()})
+        log.trace("main", [(world.time_ns, (1.23456, 2.0, -3.0))])
+    log.referee([{"t_ns": 5, "event": "take", "side": "rival", "points": 4}])
+    log.close()
+    reader = WorldLogReader(path)
+    assert [s.poses for s in reader.world()] == expected
+    assert list(reader.trace("main")) == [(k * 20 * MS, (1.235, 2.0, -3.0)) for k in range(3)]
+    assert list(reader.referee()) == [{"t": 5, "event": "take", "side": "rival", "points": 4}]
+    with open(path, "a") as f:
+        f.write('{"kind":"world","t":60000000,"po')  # a match killed mid-line
+    assert len(list(WorldLogReader(path).world())) == 3
+    (tmp_path / "x.jsonl").write_text("hello\n")
+    with pytest.raises(WorldLogError):
+        WorldLogReader(tmp_path / "x.jsonl")
+
+
+def test_cli_match_video_writes_every_output(tmp_path, capsys):
+    code = cli_main(["match", "--duration", "0.2", "--mode", "inprocess", "--no-progress", "--video",
+                     "--out", str(tmp_path)])
+    assert code == 0
+    for name in ("capture.rbcap", "world.jsonl", "summary.json", "trajectory.png", "match.mp4"):
+        assert (tmp_path / name).stat().st_size > 0, name
+    assert "match.mp4" in capsys.readouterr().out
