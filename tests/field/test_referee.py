@@ -1,0 +1,57 @@
+"""The referee as the match runs it: streamed timeline, its own clock, each block scored once."""
+
+from math import pi
+
+from robocon.field.referee import Referee
+from robocon.field.world import World
+from robocon.units import MS, S
+
+
+def _run(world, ref, t_end_ns, every_ns=100 * MS):
+    """Step the world and judge every ``every_ns``, as the match does; returns the events as they came."""
+    came = []
+    t = 0
+    while t < t_end_ns:
+        t += every_ns
+        world.step_to(t)
+        came.extend(ref.update(t, world))
+    return came
+
+
+def test_timeline_streams_and_the_clock_ends_the_scoring():
+    others = {
+        "rival_auto": {"side": "rival", "start": [1500.0, 3050.0, 90.0],
+                       "script": [{"op": "wait", "s": 0.2}, {"op": "take", "block": "white_rival_1"},
+                                  {"op": "wait", "s": 1e9}]},
+        "manual": {"side": "own", "start": [5500.0, 3050.0, 90.0],  # too late: after the referee's clock
+                   "script": [{"op": "wait", "s": 1.5}, {"op": "take", "block": "white_rival_2"},
+                              {"op": "wait", "s": 1e9}]},
+    }
+    world = World({"others": others}, seed=0)
+    ref = Referee(world.field, {"duration_s": 1.0})
+    came = _run(world, ref, 2 * S)
+    assert came == ref.events()  # update() hands each event over once, in time order
+    assert [(e["event"], e.get("robot")) for e in came] == [("take", "rival_auto"), ("match_end", None)]
+    assert came[0]["side"] == "rival" and came[0]["points"] == 4 and 0.2 * S <= came[0]["t_ns"] < 0.21 * S
+    assert came[1]["t_ns"] == 1 * S and came[1]["score"] == {"own": 0, "rival": 4}
+    assert [e["robot"] for e in world.block_log] == ["rival_auto", "manual"]  # the world saw both takes
+    assert ref.score() == {"own": 0, "rival": 4} and ref.over
+
+
+def test_a_block_scores_once_and_a_basket_adds_place_points():
+    world = World({"start": (4000.0, -500.0, 90.0), "others": {}}, seed=0)
+    ref = Referee(world.field, {"place_points": 3})
+    world.set_gripper(10 * MS, True)  # gripper point (4000, -50): the butter is 50 mm away
+    world.step_to(20 * MS)
+    world.set_gripper(30 * MS, False)  # put down where it is: no basket
+    world.step_to(40 * MS)
+    world.set_gripper(50 * MS, True)  # taken again: no second 12 points
+    world.step_to(60 * MS)
+    world.robot.body.position = (3000.0, -4000.0)  # carried there, facing the end fence:
+    world.robot.body.angle = -pi / 2  # gripper point (3000, -4450) is in the own basket zone
+    world.set_gripper(70 * MS, False)
+    world.step_to(80 * MS)
+    events = ref.update(80 * MS, world)
+    assert [(e["event"], e["points"]) for e in events] == [("take", 12), ("place", 0), ("take", 0), ("place", 3)]
+    assert events[-1]["zone"] == "basket_own_in_own_half"
+    assert ref.score() == {"own": 15, "rival": 0} and not ref.over
