@@ -139,7 +139,7 @@ def dashed_polyline(img, pts: np.ndarray, colour, thickness: int) -> None:
                 e = min(s0 + n, s + on - phase)
                 u0, u1 = (s - s0) / n, (e - s0) / n
                 q0, q1 = p + d * u0, p + d * u1
-                cv2.line(img, (int(round(q0[0])), int(round(q0[1]))), (int(round(q1[0])), int(round(q1[1]))),
+                cv2.line(img, tuple(np.rint(q0).astype(int).tolist()), tuple(np.rint(q1).astype(int).tolist()),
                          colour, thickness, cv2.LINE_8)
                 s = e
             else:
@@ -166,7 +166,7 @@ def draw_trajectories(path_png, paths: dict, field=None, px_per_mm: float = 0.1,
     entries = []
     for i, (name, pts) in enumerate(paths.items()):
         col = tuple(int(c) for c in colours.get(name, PATH_COLOURS[i % len(PATH_COLOURS)]))
-        entries.append((name, [p[:2] for p in pts], col, name.endswith("(est)") or name.endswith("_est")))
+        entries.append((name, [p[:2] for p in pts], col, name.endswith(("(est)", "_est"))))
     for name, pts, col, est in sorted(entries, key=lambda e: e[3]):  # estimates last, on top
         if len(pts) >= 2:
             p = cv.pts(pts)

@@ -247,7 +247,7 @@ def run_match(cfg: MatchConfig, progress=None) -> dict:
         match.start()
         start_pose = match.world.true_pose()
         recorder.begin()
-        tick = recorder if progress is None else lambda t: (recorder(t), progress(t))
+        tick = recorder if progress is None else _both(recorder, progress)
         wall_loop = time.perf_counter()
         duration_ns = round(cfg.duration_s * S / match.quantum) * match.quantum
         try:
@@ -294,6 +294,14 @@ def run_match(cfg: MatchConfig, progress=None) -> dict:
             (out / "fault.log").write_text(fault.log)
         raise fault
     return summary
+
+
+def _both(first, second):
+    def call(t):
+        first(t)
+        second(t)
+
+    return call
 
 
 def _estimated_pose(match: Match):

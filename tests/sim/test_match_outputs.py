@@ -80,7 +80,7 @@ def test_world_log_streams_every_sample_and_ends_at_the_summary_pose(match):
     assert list(samples[-1].poses["robot"]) == s["final_pose_true"]
     # the taken block rides at the rival's gripper, 450 mm ahead of its centre
     x, y, holder = samples[-1].blocks["white_rival_1"]
-    rx, ry, rh = samples[-1].poses["rival_auto"]
+    rx, ry, _heading = samples[-1].poses["rival_auto"]
     assert holder == "rival_auto" and x > 1700.0
     assert abs(np.hypot(x - rx, y - ry) - 450.0) < 1.0
     assert samples[0].blocks["white_rival_1"] == (1500.0, 3500.0, None)
@@ -130,7 +130,7 @@ def test_referee_timeline_and_score_are_in_the_summary(match):
 
 
 def test_capture_and_world_log_identical_without_video_and_in_multiprocess(match, tmp_path):
-    out, s = match
+    out, _summary = match
     for mode in ("inprocess", "multiprocess"):
         other = run_match(_cfg(tmp_path / mode, mode=mode))
         assert "video" not in other["outputs"]
