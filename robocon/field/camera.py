@@ -4,7 +4,9 @@ Floor: a pre-rendered top-down texture of the field (draw.render_top_down) is
 warped into the view with the floor homography H = K [r1 r2 t] (one
 warpPerspective per frame). Raised things - the obstacle strip, the pillars, the
 blocks, the other robots (with striped, "textured" sides so that Canny finds edges,
-7.2.2) - are prisms projected with near-plane clipping and painted far to near.
+7.2.2) - are prisms projected (all vertices of a frame in one matrix product) with
+near-plane clipping and painted far to near; prisms and faces wholly outside the
+view frustum are culled before painting, which leaves the picture unchanged.
 Then the camera's faults: a fixed colour cast (an ordinary webcam distorts colour,
 3.6.2), slowly varying lighting with flicker, and sensor noise.
 
@@ -40,6 +42,9 @@ CAMERA_DEFAULTS = {
     "robot_height_mm": 400.0,
 }
 SKY = (30, 30, 30)
+CIRCLE_CORNERS = 12  # a pillar is drawn as a 12-sided prism
+CULL_MARGIN_PX = 4  # frustum culling keeps what lies this close outside the frame
+PIXEL_CLAMP = 4000.0  # |pixel coordinate| limit: fillPoly's fixed-point arithmetic must not overflow
 
 
 def camera_axes(x: float, y: float, heading_rad: float, p: dict):
@@ -59,18 +64,27 @@ def intrinsics(p: dict) -> np.ndarray:
     return np.array([[fx, 0.0, p["width"] / 2], [0.0, fx, p["height"] / 2], [0.0, 0.0, 1.0]])
 
 
-def _prism(outline, z0, z1):
-    """Faces (lists of 3D points) of a vertical prism over a floor polygon."""
-    faces = []
+def _prism(outline, z0, z1) -> np.ndarray:
+    """Vertices (2n, 3) of a vertical prism over a floor polygon: the n floor
+    corners at z0, then the same corners at z1 (faces index them: _faces)."""
     n = len(outline)
-    for i in range(n):
-        (ax, ay), (bx, by) = outline[i], outline[(i + 1) % n]
-        faces.append(("side", [(ax, ay, z0), (bx, by, z0), (bx, by, z1), (ax, ay, z1)]))
-    faces.append(("top", [(px, py, z1) for px, py in outline]))
-    return faces
+    v = np.empty((2 * n, 3))
+    v[:n, :2] = outline
+    v[n:, :2] = outline
+    v[:n, 2] = z0
+    v[n:, 2] = z1
+    return v
 
 
-def _circle(cx, cy, r, n=12):
+def _faces(n: int) -> np.ndarray:
+    """Vertex indices (n, 4) of the n side faces of a prism of n corners (_prism);
+    the top face is vertices n..2n-1."""
+    i = np.arange(n)
+    j = (i + 1) % n
+    return np.stack([i, j, n + j, n + i], axis=1)
+
+
+def _circle(cx, cy, r, n=CIRCLE_CORNERS):
     return [(cx + r * cos(2 * pi * k / n), cy + r * sin(2 * pi * k / n)) for k in range(n)]
 
 
@@ -101,8 +115,10 @@ class Camera:
         for _ in range(8):
             n = rng.normal(0.0, p["noise_sigma"], (h, w, 3))
             self._noise.append((np.clip(n, 0, 255).astype(np.uint8), np.clip(-n, 0, 255).astype(np.uint8)))
+        self._levels = np.arange(256.0)[:, None]
         self._flicker = rng.normal(0.0, p["flicker"], 997).tolist()
-        self._static = []  # (centre, colour, faces) of fixed raised things
+        self._faces = {n: _faces(n) for n in (4, CIRCLE_CORNERS)}  # corner count -> side faces
+        self._static = []  # (bounds, colour, vertices, striped) of fixed raised things
         for o in field.obstacles:
             outline = _circle(*o.center, o.radius) if o.shape == "circle" else _rect(*o.center, *o.size)
             self._static.append((o.bounds(), o.colour, _prism(outline, 0.0, o.height), False))
@@ -119,43 +135,86 @@ class Camera:
         uv[pc[:, 2] <= 0] = np.nan
         return uv
 
-    def _draw_faces(self, img, faces, colour, R, C, striped):
-        K = self.K
-        fx, cx, cy = K[0, 0], K[0, 2], K[1, 2]
-        near = self.p["near_mm"]
+    def _draw_prism(self, img, uv, pc, out, colour, striped) -> None:
+        """Paint one prism: its sides in order, then its top. ``uv`` (2n, 2) int32 are
+        the pixels of its vertices (_prism order), valid where ``pc`` (2n, 3), the
+        camera-frame vertices, lie beyond the near plane; ``out`` (2n, 4) says which
+        side planes of the view frustum each vertex lies outside."""
+        n = len(uv) // 2
         top_col = tuple(min(255, int(c * 1.25) + 10) for c in colour)
         side_col = tuple(int(c * 0.8) for c in colour)
-        for kind, pts in faces:
-            pc = (np.asarray(pts) - C) @ R.T
-            z = pc[:, 2]
-            if z.max() <= near:
+        near = self.p["near_mm"]
+        fi = self._faces[n]
+        z = pc[:, 2]
+        zf = z[fi]
+        zmin, zmax = zf.min(axis=1).tolist(), zf.max(axis=1).tolist()
+        # a face whose corners all lie outside one frustum plane paints no pixel
+        hidden = out[fi].all(axis=1).any(axis=1).tolist()
+        sides = uv[fi]
+        sides = [None if hidden[j] or zmax[j] <= near else sides[j] if zmin[j] >= near else self._clipped(pc[fi[j]]) for j in range(n)]
+        ztop = z[n:]
+        if out[n:].all(axis=0).any() or ztop.max() <= near:
+            top = None
+        elif ztop.min() < near:
+            top = self._clipped(pc[n:])
+        else:
+            top = uv[n:]
+        for face in sides:
+            if face is None:
                 continue
-            if z.min() < near:  # clip the polygon at the near plane (Sutherland-Hodgman, one plane)
-                out = []
-                n = len(pc)
-                for i in range(n):
-                    a, b = pc[i], pc[(i + 1) % n]
-                    ina, inb = a[2] >= near, b[2] >= near
-                    if ina:
-                        out.append(a)
-                    if ina != inb:
-                        k = (near - a[2]) / (b[2] - a[2])
-                        out.append(a + k * (b - a))
-                pc = np.array(out)
-            uv = np.empty((len(pc), 2), np.int32)
-            uv[:, 0] = np.clip(fx * pc[:, 0] / pc[:, 2] + cx, -4000, 4000)
-            uv[:, 1] = np.clip(fx * pc[:, 1] / pc[:, 2] + cy, -4000, 4000)
-            if kind == "top":
-                cv2.fillPoly(img, [uv], top_col, cv2.LINE_AA)
-            else:
-                cv2.fillPoly(img, [uv], side_col, cv2.LINE_AA)
-                if striped and len(uv) == 4:
-                    # vertical stripes on robot sides: texture for Canny (7.2.2)
-                    a0, a1, a2, a3 = uv.astype(float)
-                    for k in (0.2, 0.4, 0.6, 0.8):
-                        p0 = a0 + k * (a1 - a0)
-                        p1 = a3 + k * (a2 - a3)
-                        cv2.line(img, (int(p0[0]), int(p0[1])), (int(p1[0]), int(p1[1])), (20, 20, 20), 2)
+            cv2.fillPoly(img, [face], side_col, cv2.LINE_AA)
+            if striped and len(face) == 4:
+                # vertical stripes on robot sides: texture for Canny (7.2.2)
+                (a0x, a0y), (a1x, a1y), (a2x, a2y), (a3x, a3y) = face.tolist()
+                for k in (0.2, 0.4, 0.6, 0.8):
+                    p0 = (int(a0x + k * (a1x - a0x)), int(a0y + k * (a1y - a0y)))
+                    p1 = (int(a3x + k * (a2x - a3x)), int(a3y + k * (a2y - a3y)))
+                    cv2.line(img, p0, p1, (20, 20, 20), 2)
+        if top is not None:
+            cv2.fillPoly(img, [top], top_col, cv2.LINE_AA)
+
+    def _clipped(self, pc) -> np.ndarray:
+        """Pixels of a face that crosses the near plane, clipped there (Sutherland-Hodgman,
+        one plane); ``pc`` are its camera-frame corners. Plain floats: a face has few corners."""
+        near = self.p["near_mm"]
+        K = self.K
+        fx, cx, cy = K[0, 0], K[0, 2], K[1, 2]
+        pts = pc.tolist()
+        out = []
+        n = len(pts)
+        for i in range(n):
+            a, b = pts[i], pts[(i + 1) % n]
+            ina, inb = a[2] >= near, b[2] >= near
+            if ina:
+                out.append(a)
+            if ina != inb:
+                k = (near - a[2]) / (b[2] - a[2])
+                out.append([a[0] + k * (b[0] - a[0]), a[1] + k * (b[1] - a[1]), a[2] + k * (b[2] - a[2])])
+        lim = PIXEL_CLAMP
+        return np.array([(int(min(max(fx * x / z + cx, -lim), lim)), int(min(max(fx * y / z + cy, -lim), lim))) for x, y, z in out], np.int32)
+
+    def _outside(self, pc) -> np.ndarray:
+        """(N, 4) bool: camera-frame points outside the left, right, top, bottom planes
+        of the view frustum widened by ``CULL_MARGIN_PX`` (anti-aliased edges and the
+        2 px stripes reach a pixel past a polygon). The planes pass through the camera
+        centre, so the test holds for points behind it too."""
+        K = self.K
+        fx, cx, cy = K[0, 0], K[0, 2], K[1, 2]
+        w, h = self.size
+        x, y, z = pc[:, 0] * fx, pc[:, 1] * fx, pc[:, 2]
+        m = CULL_MARGIN_PX
+        return np.stack([x + (cx + m) * z < 0.0, (w + m - cx) * z - x < 0.0, y + (cy + m) * z < 0.0, (h + m - cy) * z - y < 0.0], axis=1)
+
+    def _pixels(self, pc) -> np.ndarray:
+        """int32 pixels (N, 2) of camera-frame points in front of the camera, clamped
+        to PIXEL_CLAMP."""
+        K = self.K
+        fx, cx, cy = K[0, 0], K[0, 2], K[1, 2]
+        uv = np.empty((len(pc), 2), np.int32)
+        with np.errstate(divide="ignore", invalid="ignore"):  # rows behind the camera are never drawn
+            uv[:, 0] = np.clip(fx * pc[:, 0] / pc[:, 2] + cx, -PIXEL_CLAMP, PIXEL_CLAMP)
+            uv[:, 1] = np.clip(fx * pc[:, 1] / pc[:, 2] + cy, -PIXEL_CLAMP, PIXEL_CLAMP)
+        return uv
 
     def render(self, t_ns: int, pose, others, blocks) -> np.ndarray:
         """Frame at t_ns for the robot at ``pose`` (x, y, heading_rad).
@@ -166,34 +225,42 @@ class Camera:
         R, C = camera_axes(pose[0], pose[1], pose[2], p)
         H = self.homography(R, C) @ self._tex2world
         img = cv2.warpPerspective(self.texture, H, self.size, flags=cv2.INTER_LINEAR, borderMode=cv2.BORDER_CONSTANT, borderValue=SKY)
-        fwd = R[2]
         rng2 = p["max_range_mm"] ** 2
         items = list(self._static)
         rh = p["robot_height_mm"]
         for x, y, a, length, width, colour in others:
-            items.append((_bounds(_rect(x, y, length, width, a)), colour, _prism(_rect(x, y, length, width, a), 0.0, rh), True))
+            outline = _rect(x, y, length, width, a)
+            items.append((_bounds(outline), colour, _prism(outline, 0.0, rh), True))
         for x, y, z0, size, colour in blocks:
             outline = _rect(x, y, size, size)
             items.append((_bounds(outline), BLOCK_BGR[colour], _prism(outline, z0, z0 + size), False))
         cx, cy = C[0], C[1]
         todo = []
-        for (x0, y0, x1, y1), colour, faces, striped in items:
+        for (x0, y0, x1, y1), colour, verts, striped in items:
             nx = min(max(cx, x0), x1) - cx
             ny = min(max(cy, y0), y1) - cy
             d2 = nx * nx + ny * ny
-            if d2 > rng2:
-                continue
-            # skip what lies wholly behind the camera
-            if max((px - cx) * fwd[0] + (py - cy) * fwd[1] for px, py in ((x0, y0), (x1, y0), (x0, y1), (x1, y1))) < 0.0:
-                continue
-            todo.append((-d2, colour, faces, striped))
+            if d2 <= rng2:
+                todo.append((-d2, colour, verts, striped))
         todo.sort(key=lambda e: e[0])
-        for _, colour, faces, striped in todo:
-            self._draw_faces(img, faces, colour, R, C, striped)
+        if todo:
+            # project every vertex of every prism in one go, then paint far to near
+            pc = (np.concatenate([e[2] for e in todo]) - C) @ R.T
+            uv = self._pixels(pc)
+            out = self._outside(pc)
+            starts = np.cumsum([0] + [len(e[2]) for e in todo[:-1]])
+            # a prism wholly outside one frustum plane, or wholly behind the near plane, is not seen
+            unseen = np.logical_and.reduceat(out, starts, axis=0).any(axis=1) | (np.maximum.reduceat(pc[:, 2], starts) <= p["near_mm"])
+            for (_, colour, verts, striped), o, skip in zip(todo, starts.tolist(), unseen.tolist()):
+                if not skip:
+                    m = o + len(verts)
+                    self._draw_prism(img, uv[o:m], pc[o:m], out[o:m], colour, striped)
         k = t_ns // 1000
         light = 1.0 + p["light_amp"] * sin(2 * pi * (t_ns * 1e-9) / p["light_period_s"]) + self._flicker[k % 997]
         g = p["colour_gain"]
-        img = cv2.multiply(img, (g[0] * light, g[1] * light, g[2] * light, 0.0), dtype=cv2.CV_8U)
+        # the cast as a per-channel table: the same rounding as cv2.multiply, a third of its time
+        lut = np.rint(self._levels * (g[0] * light, g[1] * light, g[2] * light)).clip(0, 255).astype(np.uint8)
+        img = cv2.LUT(img, lut.reshape(256, 1, 3))
         plus, minus = self._noise[(k // 7) % 8]
         cv2.add(img, plus, img)
         cv2.subtract(img, minus, img)
