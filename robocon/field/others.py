@@ -69,6 +69,8 @@ class OtherRobot:
         self.i = 0
         self._t_start = None  # when the current step began
         self.m = m
+        self._moment = self.body.moment
+        self._wake_ns = 0  # a sleeping body (at rest, brakes on) sleeps until this step
         self.taken: list[str] = []
 
     def _advance(self, t: float) -> None:
@@ -77,27 +79,50 @@ class OtherRobot:
             self.i = 0
         self._t_start = t
 
+    def _rest(self) -> None:
+        """Brakes on at a standstill: stop the body exactly and put it to sleep in
+        pymunk until its wait ends (a microsecond early: that step's own test
+        decides) or a contact wakes it. A sleeping body costs pymunk no integration
+        and ``control`` one ``is_sleeping`` a step."""
+        if self.i < len(self.script):
+            st = self.script[self.i]
+            self._wake_ns = int(((self._t_start if st["op"] == "wait" else 0.0) + st["s"]) * S) - 1000
+        else:
+            self._wake_ns = float("inf")  # script done: rest until pushed
+        b = self.body
+        b.velocity = (0.0, 0.0)
+        b.angular_velocity = 0.0
+        b.sleep()
+
     def control(self, t0_ns: int, dt: float) -> None:
         b = self.body
+        if t0_ns < self._wake_ns and b.is_sleeping:
+            return
         t = t0_ns / S
         if self._t_start is None:
             self._t_start = t
+        vx_b, vy_b = b.velocity
+        w_b = b.angular_velocity
         if self.i >= len(self.script) or self.script[self.i]["op"] in ("wait", "wait_until"):
             st = self.script[self.i] if self.i < len(self.script) else None
+            still = abs(vx_b) + abs(vy_b) < 1.0 and abs(w_b) < 1e-3
             if st is not None and t - (self._t_start if st["op"] == "wait" else 0.0) >= st["s"]:
                 self._advance(t)
-            v = b.velocity
-            if abs(v.x) + abs(v.y) < 1.0 and abs(b.angular_velocity) < 1e-3:
-                return  # standing still: brakes need no force (the hot path of a waiting robot)
+                if still:
+                    return  # the next step starts from rest on the following physics step
+            elif still:
+                self._rest()
+                return
         vx = vy = 0.0
         hold = None
         fmax = FORCE_N
+        px, py = b.position
         if self.i < len(self.script):
             st = self.script[self.i]
             op = st["op"]
             if op == "goto":
                 tx, ty = st["to"]
-                dx, dy = tx - b.position.x, ty - b.position.y
+                dx, dy = tx - px, ty - py
                 d = hypot(dx, dy)
                 if d < 30.0:
                     self._advance(t)
@@ -118,7 +143,7 @@ class OtherRobot:
                     self._advance(t)
             elif op == "push":
                 tx, ty = st["to"]
-                dx, dy = tx - b.position.x, ty - b.position.y
+                dx, dy = tx - px, ty - py
                 d = max(hypot(dx, dy), 1e-6)
                 sp = st.get("speed", 800.0)
                 vx, vy = sp * dx / d, sp * dy / d
@@ -128,14 +153,13 @@ class OtherRobot:
             elif op == "take":
                 self.world.try_grip(self.name, st["block"], REACH_MM)
                 self._advance(t)
-        v = b.velocity
         if hold is not None:
             # stiff position servo: ~5 Hz, well damped
-            ax = 1000.0 * (hold[0] - b.position.x) - 60.0 * v.x
-            ay = 1000.0 * (hold[1] - b.position.y) - 60.0 * v.y
+            ax = 1000.0 * (hold[0] - px) - 60.0 * vx_b
+            ay = 1000.0 * (hold[1] - py) - 60.0 * vy_b
         else:
-            ax = (vx - v.x) / 0.05
-            ay = (vy - v.y) / 0.05
+            ax = (vx - vx_b) / 0.05
+            ay = (vy - vy_b) / 0.05
         fx, fy = self.m * ax, self.m * ay
         lim = fmax * 1000.0  # N -> kg mm/s^2
         f = hypot(fx, fy)
@@ -150,7 +174,7 @@ class OtherRobot:
             w_des = max(-TURN_RATE, min(TURN_RATE, 4.0 * err))
         else:
             w_des = 0.0
-        b.torque = b.moment * (w_des - b.angular_velocity) / 0.05
+        b.torque = self._moment * (w_des - w_b) / 0.05
 
 
 def add_other_robots(world, config) -> dict:

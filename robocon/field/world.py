@@ -34,6 +34,7 @@ from robocon.field.statics import add_static_geometry
 
 SIDES = ("left", "right")
 GRIPPER_AHEAD_MM = 100.0  # gripper point ahead of a robot's front, assumed
+SLEEP_NEVER_S = 1e12  # pymunk's automatic sleep threshold: finite enables sleeping
 GRIP_REACH_MM = 150.0  # our gripper closes on a block this close to that point, assumed
 
 
@@ -57,6 +58,9 @@ class World:
         self.space = pymunk.Space()
         self.space.gravity = (0.0, 0.0)
         self.space.iterations = 10
+        # sleeping on, for the scripted robots that put themselves to sleep at rest
+        # (others.py); no body is old enough to fall asleep by itself
+        self.space.sleep_time_threshold = SLEEP_NEVER_S
         add_static_geometry(self.space, self.field)
         start = cfg["start"] if cfg["start"] is not None else self.field.robots["robot"]
         self.robot = Chassis(self.space, cfg["chassis"], cfg["motor_box"], self.dt, tuple(start), "robot")

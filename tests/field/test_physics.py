@@ -44,3 +44,33 @@ def test_scripted_rival_pushes_our_robot():
     w.step_to(3 * S)
     assert w.true_pose()[1] < -3300.0 - 200.0  # shoved back, wheels braked by the speed loop
     assert w.poses()["rival_auto"][1] < -2600.0
+
+
+def test_a_waiting_robot_stands_exactly_still_until_hit_and_brakes_after():
+    others = {"manual": {"start": [4000.0, -2000.0, 0.0], "size": [800.0, 800.0], "mass_kg": 40.0, "script": [{"op": "wait", "s": 1e9}]}}
+    w = World(config={"start": (4000.0, -3600.0, 90.0), "others": others}, seed=1)
+    w.step_to(1 * S)
+    assert w.poses()["manual"] == (4000.0, -2000.0, 0.0)  # at rest: no drift at all
+    w.set_motor_command("left", w.time_ns, 1500.0)
+    w.set_motor_command("right", w.time_ns, 1500.0)
+    w.step_to(3 * S)  # our robot runs into it and keeps pushing
+    assert w.poses()["manual"][1] > -2000.0 + 50.0  # the contact woke it: shoved along +y
+    assert w.true_pose()[1] < w.poses()["manual"][1] - 400.0 - 300.0  # no overlap of the two bodies
+    w.set_motor_command("left", w.time_ns, -500.0)
+    w.set_motor_command("right", w.time_ns, -500.0)
+    w.step_to(4 * S)  # back off; its brakes stop it
+    w.set_motor_command("left", w.time_ns, 0.0)
+    w.set_motor_command("right", w.time_ns, 0.0)
+    w.step_to(5 * S)
+    rest = w.poses()["manual"]
+    w.step_to(6 * S)
+    assert w.poses()["manual"] == rest
+
+
+def test_a_wait_ends_on_time():
+    others = {"bridge_car": {"start": [4000.0, -2000.0, 90.0], "script": [{"op": "wait", "s": 0.5}, {"op": "goto", "to": [4000.0, -1000.0], "speed": 1000.0}]}}
+    w = World(config={"others": others}, seed=1)
+    w.step_to(500 * MS)
+    assert w.poses()["bridge_car"][:2] == (4000.0, -2000.0)
+    w.step_to(600 * MS)
+    assert w.poses()["bridge_car"][1] > -2000.0 + 5.0
