@@ -196,19 +196,22 @@ class World:
         b = robot.body
         a = b.angle
         px, py = b.position
-        # measuring wheels: ground velocity of each wheel point along its rolling direction
         c, s = cos(a), sin(a)
         vx, vy = b.velocity  # of the centre of gravity
         w = b.angular_velocity
-        cg = robot._cg
-        counts = []
-        for i, (oy, tc, ts) in enumerate(self._mw_geom):
-            # body-frame velocity of the point (0, oy): v_cg + w x (p - cg)
-            bvx = vx * c + vy * s - w * oy
-            bvy = -vx * s + vy * c + w * (-cg)
-            dist = (bvx * tc + bvy * ts) * dt
-            self.travel_mm[i] += dist
-            counts.append(self.measuring_wheels[i].advance(dist, dt))
+        # measuring wheels: ground velocity of each wheel point (0, oy) along its rolling
+        # direction; body frame: v_cg + w x (p - cg), p - cg = (-cg, oy)
+        fwd = vx * c + vy * s
+        lat = -vx * s + vy * c + w * (-robot._cg)
+        (oy_l, tc_l, ts_l), (oy_r, tc_r, ts_r) = self._mw_geom
+        d_l = ((fwd - w * oy_l) * tc_l + lat * ts_l) * dt
+        d_r = ((fwd - w * oy_r) * tc_r + lat * ts_r) * dt
+        travel = self.travel_mm
+        travel[0] += d_l
+        travel[1] += d_r
+        mw_l, mw_r = self.measuring_wheels
+        dl, sl = mw_l.advance(d_l, dt)
+        dr, sr = mw_r.advance(d_r, dt)
         hold = self._fibre_hold
         self.fibre.step(t0, t1, px, py, a, hold)
         out = self._samples
@@ -216,7 +219,6 @@ class World:
             hold.sort()
             self._release_fibre(t1)
         out.append((t1, "gyro", "gyro_ain", (self.gyro.sample(degrees(w)),)))
-        (dl, sl), (dr, sr) = counts
         out.append((t1, "nav", "encoders", (dl, sl, dr, sr)))
 
     def carried_positions(self) -> None:
