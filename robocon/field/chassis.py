@@ -41,11 +41,12 @@ G = 9810.0  # mm/s^2
 
 
 class DriveWheel:
-    __slots__ = ("offset_y", "box", "v_rim", "slipping")
+    __slots__ = ("offset_y", "box", "v_rim", "slipping", "m_f")
 
-    def __init__(self, offset_y: float, box: MotorBox):
+    def __init__(self, offset_y: float, box: MotorBox, m_f: float):
         self.offset_y = offset_y
         self.box = box
+        self.m_f = m_f  # the chassis' effective mass at the contact point, along the rolling direction
         self.v_rim = 0.0  # mm/s
         self.slipping = False
 
@@ -71,13 +72,15 @@ class Chassis:
         self.shape.friction = p["shape_friction"]
         self.shape.elasticity = p["shape_elasticity"]
         space.add(self.body, self.shape)
+        # effective masses at a contact point r = (-cg, oy) from the centre of gravity:
+        # 1 / (1/m + (r x n)^2 / I) along the rolling direction (r x n = -oy) and across it (-cg)
+        inv_m, inv_i = 1.0 / m, 1.0 / moment
         half = p["drive_track_mm"] / 2
-        self.left = DriveWheel(half, MotorBox(box_params, dt))
-        self.right = DriveWheel(-half, MotorBox(box_params, dt))
+        m_f = 1.0 / (inv_m + half * half * inv_i)
+        self.left = DriveWheel(half, MotorBox(box_params, dt), m_f)
+        self.right = DriveWheel(-half, MotorBox(box_params, dt), m_f)
         self.wheels = (self.left, self.right)
-        self._m = m
-        self._inv_m = 1.0 / m
-        self._inv_i = 1.0 / moment
+        self._m_l = 1.0 / (inv_m + p["cg_x_mm"] ** 2 * inv_i)
         n_wheel = m * G * p["drive_load_share"] / 2.0  # kg mm/s^2
         self._f_static = p["mu_static"] * n_wheel
         self._f_kinetic = p["mu_kinetic"] * n_wheel
@@ -86,32 +89,30 @@ class Chassis:
         self._cg = p["cg_x_mm"]
 
     def apply_wheel_forces(self, dt: float) -> None:
+        # Body frame throughout: a driven wheel's contact point is r = (-cg, oy) from the
+        # centre of gravity, so its velocity is (v_fwd - w oy, v_lat - w cg) and its
+        # force (f_f, f_l) adds the torque -cg f_l - oy f_f; the two wheels share the
+        # lateral velocity. Forces are turned into the world frame once, at the end.
         b = self.body
         a = b.angle
         ux, uy = cos(a), sin(a)  # forward
         vx, vy = b.velocity
         w = b.angular_velocity
-        px, py = b.position
-        cgx, cgy = px + self._cg * ux, py + self._cg * uy
-        inv_m, inv_i, inv_mw = self._inv_m, self._inv_i, self._inv_mw
-        fx_tot = fy_tot = 0.0
-        torque = 0.0
+        cg = self._cg
+        v_fwd = vx * ux + vy * uy
+        v_l = -vx * uy + vy * ux - w * cg
+        f_l0 = -0.5 * v_l * self._m_l / dt  # two wheels share the lateral constraint
+        inv_mw = self._inv_mw
+        f_static = self._f_static
+        f_fwd = f_lat = torque = 0.0
         for wh in self.wheels:
             oy = wh.offset_y
-            wx, wy = px - oy * uy, py + oy * ux  # contact point in the world
-            rx, ry = wx - cgx, wy - cgy
-            cvx, cvy = vx - w * ry, vy + w * rx  # contact point velocity
-            v_f = cvx * ux + cvy * uy
-            v_l = -cvx * uy + cvy * ux
-            rxu = rx * uy - ry * ux
-            rxn = rx * ux + ry * uy  # r x n with n = (-uy, ux)
-            m_f = 1.0 / (inv_m + rxu * rxu * inv_i)
-            m_l = 1.0 / (inv_m + rxn * rxn * inv_i)
+            v_f = v_fwd - w * oy
             f_motor = wh.box.force(wh.v_rim) * 1000.0  # N -> kg mm/s^2
-            f_f = (wh.v_rim - v_f + f_motor * dt * inv_mw) / (dt * inv_mw + dt / m_f)
-            f_l = -0.5 * v_l * m_l / dt  # two wheels share the lateral constraint
+            f_f = (wh.v_rim - v_f + f_motor * dt * inv_mw) / (dt * inv_mw + dt / wh.m_f)
+            f_l = f_l0
             mag = hypot(f_f, f_l)
-            if mag > self._f_static:
+            if mag > f_static:
                 k = self._f_kinetic / mag
                 f_f *= k
                 f_l *= k
@@ -119,11 +120,11 @@ class Chassis:
             else:
                 wh.slipping = False
             wh.v_rim += (f_motor - f_f) * dt * inv_mw
-            fx = f_f * ux - f_l * uy
-            fy = f_f * uy + f_l * ux
-            fx_tot += fx
-            fy_tot += fy
-            torque += rx * fy - ry * fx
+            f_fwd += f_f
+            f_lat += f_l
+            torque -= cg * f_l + oy * f_f
+        fx_tot = f_fwd * ux - f_lat * uy
+        fy_tot = f_fwd * uy + f_lat * ux
         speed = hypot(vx, vy)
         if speed > 1e-6:
             # rolling resistance, faded in below 10 mm/s so that it cannot reverse the motion
