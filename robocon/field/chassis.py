@@ -18,6 +18,7 @@ from math import cos, hypot, sin
 
 import pymunk
 
+from robocon.field import chipmunk as cp
 from robocon.field.motor_box import MotorBox
 
 #: All assumed (the thesis gives no masses or dimensions of the chassis); docs/FIELD.md.
@@ -72,6 +73,7 @@ class Chassis:
         self.shape.friction = p["shape_friction"]
         self.shape.elasticity = p["shape_elasticity"]
         space.add(self.body, self.shape)
+        self._cp = cp.handle(self.body)
         # effective masses at a contact point r = (-cg, oy) from the centre of gravity:
         # 1 / (1/m + (r x n)^2 / I) along the rolling direction (r x n = -oy) and across it (-cg)
         inv_m, inv_i = 1.0 / m, 1.0 / moment
@@ -93,11 +95,12 @@ class Chassis:
         # centre of gravity, so its velocity is (v_fwd - w oy, v_lat - w cg) and its
         # force (f_f, f_l) adds the torque -cg f_l - oy f_f; the two wheels share the
         # lateral velocity. Forces are turned into the world frame once, at the end.
-        b = self.body
-        a = b.angle
+        h = self._cp
+        a = cp.angle(h)
         ux, uy = cos(a), sin(a)  # forward
-        vx, vy = b.velocity
-        w = b.angular_velocity
+        v = cp.velocity(h)
+        vx, vy = v.x, v.y
+        w = cp.angular_velocity(h)
         cg = self._cg
         v_fwd = vx * ux + vy * uy
         v_l = -vx * uy + vy * ux - w * cg
@@ -131,8 +134,8 @@ class Chassis:
             k = self._roll * min(1.0, speed / 10.0) / speed
             fx_tot -= k * vx
             fy_tot -= k * vy
-        b.force = (fx_tot, fy_tot)
-        b.torque = torque
+        cp.set_force(h, (fx_tot, fy_tot))
+        cp.set_torque(h, torque)
 
     def point_velocity_along_heading(self, ox: float, oy: float) -> float:
         """Ground speed (mm/s) along the heading of the body point (ox, oy) in body frame."""

@@ -23,6 +23,7 @@ from math import atan2, cos, hypot, pi, sin
 
 import pymunk
 
+from robocon.field import chipmunk as cp
 from robocon.units import S
 
 #: Assumed sizes and masses (the thesis describes only our robot); docs/FIELD.md.
@@ -61,6 +62,7 @@ class OtherRobot:
         self.shape.friction = 0.4
         self.shape.elasticity = 0.1
         world.space.add(self.body, self.shape)
+        self._cp = cp.handle(self.body)
         self.script = list(cfg.get("script", []))
         for i, st in enumerate(self.script):
             if st.get("op") not in OPS:
@@ -95,14 +97,15 @@ class OtherRobot:
         b.sleep()
 
     def control(self, t0_ns: int, dt: float) -> None:
-        b = self.body
-        if t0_ns < self._wake_ns and b.is_sleeping:
+        h = self._cp
+        if t0_ns < self._wake_ns and cp.is_sleeping(h):
             return
         t = t0_ns / S
         if self._t_start is None:
             self._t_start = t
-        vx_b, vy_b = b.velocity
-        w_b = b.angular_velocity
+        v = cp.velocity(h)
+        vx_b, vy_b = v.x, v.y
+        w_b = cp.angular_velocity(h)
         if self.i >= len(self.script) or self.script[self.i]["op"] in ("wait", "wait_until"):
             st = self.script[self.i] if self.i < len(self.script) else None
             still = abs(vx_b) + abs(vy_b) < 1.0 and abs(w_b) < 1e-3
@@ -116,7 +119,8 @@ class OtherRobot:
         vx = vy = 0.0
         hold = None
         fmax = FORCE_N
-        px, py = b.position
+        p = cp.position(h)
+        px, py = p.x, p.y
         if self.i < len(self.script):
             st = self.script[self.i]
             op = st["op"]
@@ -165,16 +169,16 @@ class OtherRobot:
         f = hypot(fx, fy)
         if f > lim:
             fx, fy = fx * lim / f, fy * lim / f
-        b.force = (fx, fy)
+        cp.set_force(h, (fx, fy))
         # face the direction of motion when moving; otherwise hold the heading
         sp = hypot(vx, vy)
         if sp > 50.0:
-            err = atan2(vy, vx) - b.angle
+            err = atan2(vy, vx) - cp.angle(h)
             err = atan2(sin(err), cos(err))
             w_des = max(-TURN_RATE, min(TURN_RATE, 4.0 * err))
         else:
             w_des = 0.0
-        b.torque = self._moment * (w_des - w_b) / 0.05
+        cp.set_torque(h, self._moment * (w_des - w_b) / 0.05)
 
 
 def add_other_robots(world, config) -> dict:

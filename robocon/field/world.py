@@ -22,6 +22,7 @@ from math import atan2, cos, degrees, pi, sin
 
 import pymunk
 
+from robocon.field import chipmunk as cp
 from robocon.field.camera import CAMERA_DEFAULTS, Camera
 from robocon.field.chassis import Chassis
 from robocon.field.config import WORLD_DEFAULTS, merge
@@ -193,12 +194,14 @@ class World:
             fn(t0, dt)
         self.space.step(dt)
         self._t_phys = t1
-        b = robot.body
-        a = b.angle
-        px, py = b.position
+        h = robot._cp
+        a = cp.angle(h)
+        p = cp.position(h)
+        px, py = p.x, p.y
         c, s = cos(a), sin(a)
-        vx, vy = b.velocity  # of the centre of gravity
-        w = b.angular_velocity
+        v = cp.velocity(h)  # of the centre of gravity
+        vx, vy = v.x, v.y
+        w = cp.angular_velocity(h)
         # measuring wheels: ground velocity of each wheel point (0, oy) along its rolling
         # direction; body frame: v_cg + w x (p - cg), p - cg = (-cg, oy)
         fwd = vx * c + vy * s

@@ -1,0 +1,24 @@
+"""The world's per-step body reads and writes, straight to Chipmunk.
+
+pymunk's Body properties build a Vec2d on every read and pass every write through
+a Python ``__setattr__``: ~0.4 us an access, and the physics step makes a dozen a
+millisecond (docs/PERFORMANCE.md "World"). These are the C functions those
+properties call, through pymunk's own cffi binding, on the body's C handle
+(``handle(body)``). Vectors come back as Chipmunk structs (``.x``, ``.y``). Only the
+hot path uses them; building bodies, tests and tools use pymunk's properties.
+"""
+
+from pymunk._chipmunk_cffi import lib
+
+position = lib.cpBodyGetPosition
+velocity = lib.cpBodyGetVelocity
+angle = lib.cpBodyGetAngle
+angular_velocity = lib.cpBodyGetAngularVelocity
+is_sleeping = lib.cpBodyIsSleeping
+set_force = lib.cpBodySetForce  # (handle, (fx, fy)): at the centre of gravity, cleared each step
+set_torque = lib.cpBodySetTorque
+
+
+def handle(body):
+    """The C body behind a pymunk Body (valid while the Body lives)."""
+    return body._body
