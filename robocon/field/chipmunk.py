@@ -6,6 +6,12 @@ millisecond (docs/PERFORMANCE.md "World"). These are the C functions those
 properties call, through pymunk's own cffi binding, on the body's C handle
 (``handle(body)``). Vectors come back as Chipmunk structs (``.x``, ``.y``). Only the
 hot path uses them; building bodies, tests and tools use pymunk's properties.
+
+``step`` is ``Space.step`` on the space's C handle (``space_handle``) without
+pymunk's bookkeeping around the C step: the lock and the deferred adds and
+removes for collision callbacks and the post-step callbacks (the world registers
+none), and the mass check of newly added bodies (the world runs that once with
+``space.step(0.0)`` after building them).
 """
 
 from pymunk._chipmunk_cffi import lib
@@ -17,8 +23,14 @@ angular_velocity = lib.cpBodyGetAngularVelocity
 is_sleeping = lib.cpBodyIsSleeping
 set_force = lib.cpBodySetForce  # (handle, (fx, fy)): at the centre of gravity, cleared each step
 set_torque = lib.cpBodySetTorque
+step = lib.cpSpaceStep  # (space handle, dt)
 
 
 def handle(body):
     """The C body behind a pymunk Body (valid while the Body lives)."""
     return body._body
+
+
+def space_handle(space):
+    """The C space behind a pymunk Space (valid while the Space lives)."""
+    return space._space

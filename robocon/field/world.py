@@ -89,6 +89,8 @@ class World:
         self._block_size = {b.name: b.size for b in self.field.blocks}
         self.block_log: list[dict] = []  # take / place events for the referee
         self.others = add_other_robots(self, cfg["others"])
+        self.space.step(0.0)  # pymunk checks the new bodies' masses; a zero step moves nothing
+        self._cp_space = cp.space_handle(self.space)
         self._camera = None  # built on the first frame (the texture costs ~50 ms)
 
     # -- commands ---------------------------------------------------------------
@@ -192,7 +194,7 @@ class World:
         robot.apply_wheel_forces(dt)
         for fn in self._pre_step:
             fn(t0, dt)
-        self.space.step(dt)
+        cp.step(self._cp_space, dt)
         self._t_phys = t1
         h = robot._cp
         a = cp.angle(h)
