@@ -100,6 +100,28 @@ def test_camera_projects_grid_crossings_where_the_pinhole_model_puts_them():
     assert img[200, 40].max() < 160  # floor between lines is not white
 
 
+def test_camera_paints_what_reaches_behind_it_or_out_of_frame_and_nothing_out_of_view():
+    cam_cfg = {"noise_sigma": 0.0, "light_amp": 0.0, "flicker": 0.0, "colour_gain": [1.0, 1.0, 1.0]}
+
+    def frame(start, others):
+        w = World(config={"start": start, "others": others, "camera": cam_cfg}, seed=0)
+        return w.render_camera(0)
+
+    # 70 mm from the east pillar (600 mm tall, camera at 450 mm): its near faces
+    # cross the near plane and, clipped there, fill the whole frame in side colour
+    pillar = frame((5750.0, -520.0, 90.0), {})
+    assert (pillar.reshape(-1, 3) == (24, 88, 160)).all()  # 0.8 * BGR (30, 110, 200)
+    rival = {"size": [700.0, 700.0], "colour": [40, 40, 200], "script": []}
+    at = (3750.0, -3500.0, 90.0)
+    empty = frame(at, {})
+    # a rival ahead with its centre outside the left edge of the frame still shows there
+    edge = frame(at, {"rival_auto": dict(rival, start=[2700.0, -2000.0, 0.0])})
+    assert (edge[:, :5] != empty[:, :5]).any() and np.array_equal(edge[:, 200:], empty[:, 200:])
+    # one behind the camera and one far off to the side change no pixel
+    assert np.array_equal(frame(at, {"rival_auto": dict(rival, start=[3750.0, -4300.0, 0.0])}), empty)
+    assert np.array_equal(frame(at, {"rival_auto": dict(rival, start=[1000.0, -3000.0, 0.0])}), empty)
+
+
 def _axes(w):
     from robocon.field.camera import camera_axes
 
