@@ -22,6 +22,7 @@ from math import atan2, cos, degrees, pi, sin
 
 import pymunk
 
+from robocon.field import chipmunk as cp
 from robocon.field.camera import CAMERA_DEFAULTS, Camera
 from robocon.field.chassis import Chassis
 from robocon.field.config import WORLD_DEFAULTS, merge
@@ -34,6 +35,7 @@ from robocon.field.statics import add_static_geometry
 
 SIDES = ("left", "right")
 GRIPPER_AHEAD_MM = 100.0  # gripper point ahead of a robot's front, assumed
+SLEEP_NEVER_S = 1e12  # pymunk's automatic sleep threshold: finite enables sleeping
 GRIP_REACH_MM = 150.0  # our gripper closes on a block this close to that point, assumed
 
 
@@ -57,6 +59,9 @@ class World:
         self.space = pymunk.Space()
         self.space.gravity = (0.0, 0.0)
         self.space.iterations = 10
+        # sleeping on, for the scripted robots that put themselves to sleep at rest
+        # (others.py); no body is old enough to fall asleep by itself
+        self.space.sleep_time_threshold = SLEEP_NEVER_S
         add_static_geometry(self.space, self.field)
         start = cfg["start"] if cfg["start"] is not None else self.field.robots["robot"]
         self.robot = Chassis(self.space, cfg["chassis"], cfg["motor_box"], self.dt, tuple(start), "robot")
@@ -84,6 +89,8 @@ class World:
         self._block_size = {b.name: b.size for b in self.field.blocks}
         self.block_log: list[dict] = []  # take / place events for the referee
         self.others = add_other_robots(self, cfg["others"])
+        self.space.step(0.0)  # pymunk checks the new bodies' masses; a zero step moves nothing
+        self._cp_space = cp.space_handle(self.space)
         self._camera = None  # built on the first frame (the texture costs ~50 ms)
 
     # -- commands ---------------------------------------------------------------
@@ -187,24 +194,29 @@ class World:
         robot.apply_wheel_forces(dt)
         for fn in self._pre_step:
             fn(t0, dt)
-        self.space.step(dt)
+        cp.step(self._cp_space, dt)
         self._t_phys = t1
-        b = robot.body
-        a = b.angle
-        px, py = b.position
-        # measuring wheels: ground velocity of each wheel point along its rolling direction
+        h = robot._cp
+        a = cp.angle(h)
+        p = cp.position(h)
+        px, py = p.x, p.y
         c, s = cos(a), sin(a)
-        vx, vy = b.velocity  # of the centre of gravity
-        w = b.angular_velocity
-        cg = robot._cg
-        counts = []
-        for i, (oy, tc, ts) in enumerate(self._mw_geom):
-            # body-frame velocity of the point (0, oy): v_cg + w x (p - cg)
-            bvx = vx * c + vy * s - w * oy
-            bvy = -vx * s + vy * c + w * (-cg)
-            dist = (bvx * tc + bvy * ts) * dt
-            self.travel_mm[i] += dist
-            counts.append(self.measuring_wheels[i].advance(dist, dt))
+        v = cp.velocity(h)  # of the centre of gravity
+        vx, vy = v.x, v.y
+        w = cp.angular_velocity(h)
+        # measuring wheels: ground velocity of each wheel point (0, oy) along its rolling
+        # direction; body frame: v_cg + w x (p - cg), p - cg = (-cg, oy)
+        fwd = vx * c + vy * s
+        lat = -vx * s + vy * c + w * (-robot._cg)
+        (oy_l, tc_l, ts_l), (oy_r, tc_r, ts_r) = self._mw_geom
+        d_l = ((fwd - w * oy_l) * tc_l + lat * ts_l) * dt
+        d_r = ((fwd - w * oy_r) * tc_r + lat * ts_r) * dt
+        travel = self.travel_mm
+        travel[0] += d_l
+        travel[1] += d_r
+        mw_l, mw_r = self.measuring_wheels
+        dl, sl = mw_l.advance(d_l, dt)
+        dr, sr = mw_r.advance(d_r, dt)
         hold = self._fibre_hold
         self.fibre.step(t0, t1, px, py, a, hold)
         out = self._samples
@@ -212,7 +224,6 @@ class World:
             hold.sort()
             self._release_fibre(t1)
         out.append((t1, "gyro", "gyro_ain", (self.gyro.sample(degrees(w)),)))
-        (dl, sl), (dr, sr) = counts
         out.append((t1, "nav", "encoders", (dl, sl, dr, sr)))
 
     def carried_positions(self) -> None:
