@@ -8,8 +8,9 @@ For the quantum [T, T+Q) the hub
    SENSOR records;
 3. grants the boards the quantum: every board that has a delivery in it or an
    event of its own before T+Q (a board with neither would do nothing);
-4. merges all records of the quantum in time order, writes them to the capture
-   and feeds them to the links, whose deliveries land one quantum later.
+4. merges all records of the quantum in time order and feeds them to the links,
+   whose deliveries land one quantum later; the records go to the capture (in
+   ``run``, during the next quantum's grants, when the hub would only wait).
 
 A cross-board effect is thus exactly one quantum late, never early; inside a
 board, timing is exact (docs/ARCHITECTURE.md).
@@ -37,16 +38,24 @@ class Hub:
         self._next = {node.name: 0 for node in self.boards + self.devices}
         self._pending: list = []  # heap of (t, seq, node, port, payload)
         self._seq = 0
+        self._unwritten: list = []  # the last quantum's records, while run() defers writing them
 
     def run(self, t_stop: int, progress=None) -> None:
-        """Advance the whole robot to virtual time ``t_stop`` (a multiple of the quantum)."""
-        q = self.quantum
-        while self.now < t_stop:
-            self.step(self.now + q)
-            if progress is not None:
-                progress(self.now)
+        """Advance the whole robot to virtual time ``t_stop`` (a multiple of the quantum).
 
-    def step(self, t1: int) -> None:
+        Each quantum's records are written to the capture during the next quantum,
+        while the boards' processes run, where the hub would otherwise only wait.
+        """
+        q = self.quantum
+        try:
+            while self.now < t_stop:
+                self.step(self.now + q, defer=True)
+                if progress is not None:
+                    progress(self.now)
+        finally:
+            self._write_unwritten()
+
+    def step(self, t1: int, defer: bool = False) -> None:
         due = self._take_due(t1)
         outputs = []
         for dev in self.devices:
@@ -69,12 +78,18 @@ class Hub:
             if d or nxt[name] < t1:
                 node.grant(t1, d or [])
                 granted.append(node)
+        if self._unwritten:
+            self._write_unwritten()
         for node in granted:
             recs, nxt[node.name] = node.collect()
             if recs:
                 outputs.append(recs)
-        self._route(outputs, sensors, t1)
+        records = self._route(outputs, sensors, t1)
         self.now = t1
+        if records:
+            self._unwritten = records
+            if not defer:
+                self._write_unwritten()
 
     def _take_due(self, t1: int) -> dict:
         due: dict = {}
@@ -84,7 +99,14 @@ class Hub:
             due.setdefault(node, []).append((t, port, payload))
         return due
 
-    def _route(self, outputs, sensors, t1: int) -> None:
+    def _write_unwritten(self) -> None:
+        records, self._unwritten = self._unwritten, []
+        if records:
+            self.capture.write_many(records)
+            self.records_written += len(records)
+
+    def _route(self, outputs, sensors, t1: int) -> list:
+        """Feed the quantum's records to the links; returns them with the links' notes, in time order."""
         if len(outputs) == 1 and not sensors:
             records = outputs[0]
         else:
@@ -111,6 +133,4 @@ class Hub:
                 notes.extend(annotations)
         if notes:
             records = sorted([*records, *notes], key=_by_time)
-        if records:
-            self.capture.write_many(records)
-            self.records_written += len(records)
+        return records
