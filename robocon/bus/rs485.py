@@ -22,9 +22,9 @@ One shared medium. The rules:
 Because a DE edge or another driver may still come, a character is resolved only
 once the horizon has passed its end. Fast path: DE of the sender high and nobody
 else's across the whole character, no DE change inside it, the receiver idle and
-configured alike (the same format, and a baud whose samples fall in the sent bits,
-``serial_line.samples_align``): delivered without per-bit work. Otherwise the receiver's view of
-the bus is rebuilt as a waveform and decoded bit by bit.
+configured alike (the same format, and a baud whose samples fall in the sent
+bits, ``serial_line.samples_align``): delivered without per-bit work. Otherwise
+the receiver's view of the bus is rebuilt as a waveform and decoded bit by bit.
 
 Annotations: ``src = "bus"`` for a transmitted character that was undriven, cut
 or collided (payload = the value as sent, the sender's baud and lcr; ``t`` its
@@ -53,10 +53,10 @@ from robocon.bus.uart import (
     char_level,
     decode_generic,
     receive,
+    same_rate,
     stuck_low_break,
     tx_char,
 )
-from robocon.bus.serial_line import samples_align
 
 _RE_MODES = ("not_de", "always")
 
@@ -169,7 +169,7 @@ class Rs485Link(Link):
                 cfg = rx.cfg_at(t0)
                 if cfg is None:
                     continue
-                if cfg[2] == c[6] and t0 >= rx.idle_from and (cfg[1] == c[5] or samples_align(c[5], cfg[1], c[6])):
+                if cfg[2] == c[6] and t0 >= rx.idle_from and same_rate(c[5], cfg[1], c[6]):
                     end = t0 + cfg[3]
                     rx.idle_from = end
                     if inj_clean:
@@ -265,7 +265,7 @@ class Rs485Link(Link):
         clean = False
         for c in self._chars:
             if abs(c[0] - tf) < 0.5:
-                clean = not flags and lsr == 0 and c[4] == value and c[6] == lcr
+                clean = not flags and lsr == 0 and c[4] == value and c[6] == lcr and same_rate(c[5], baud, lcr)
                 break
             if c[0] > tf:
                 break

@@ -8,9 +8,9 @@ by firmware). Line format and timing come from ``bus/serial_line.py``.
 
 Fast path: a character whose format equals the receiver's, whose baud is the
 receiver's or close enough that every bit is sampled inside the sent bit
-(``serial_line.samples_align``), and which starts while the receiver is idle is delivered as ``("rx", value, 0)`` at the
-receiver's stop-bit sample (start + 9.5 bit times for 8N1), without per-bit
-work. Anything else (a baud or format mismatch, a receiver still busy with a
+(``serial_line.samples_align``), and which starts while the receiver is idle,
+is delivered as ``("rx", value, 0)`` at the receiver's stop-bit sample (start +
+9.5 bit times for 8N1), without per-bit work. Anything else (a baud or format mismatch, a receiver still busy with a
 character it mis-framed) puts that direction on the slow path: the sender's line
 levels are rebuilt from its characters (``frame_bits``) and sampled at the
 receiver's rate (``decode_levels``). A receiver start bit is any falling edge
@@ -84,7 +84,8 @@ class Receiver:
             del cfgs[:i]
 
 
-def _same_rate(tx_baud: int, rx_baud: int | None, lcr: int) -> bool:
+def same_rate(tx_baud: int, rx_baud: int | None, lcr: int) -> bool:
+    """The receiver gets the sender's bits as sent: equal bauds, or aligned ones."""
     return tx_baud == rx_baud or (rx_baud is not None and samples_align(tx_baud, rx_baud, lcr))
 
 
@@ -214,7 +215,7 @@ class UartLink(Link):
         rx = self._rx_of[rec.src]
         value, baud, lcr = rec.payload
         t = rec.t_ns
-        if self._clean and not rx.slow and lcr == rx.lcr and t >= rx.idle_from and _same_rate(baud, rx.baud, lcr):
+        if self._clean and not rx.slow and lcr == rx.lcr and t >= rx.idle_from and same_rate(baud, rx.baud, lcr):
             end = t + rx.stop_off
             rx.idle_from = end
             self._out.append(Delivery(round(end), rx.node, rx.port, ("rx", value, 0)))
@@ -229,7 +230,7 @@ class UartLink(Link):
         if not rx.slow:
             if rx.baud is None:
                 return  # not configured: hears nothing
-            if lcr == rx.lcr and t >= rx.idle_from and _same_rate(baud, rx.baud, lcr):
+            if lcr == rx.lcr and t >= rx.idle_from and same_rate(baud, rx.baud, lcr):
                 end = t + rx.stop_off
                 rx.idle_from = end
                 receive(self, UART, rx, t, end, value, 0, baud, lcr, True)
@@ -276,6 +277,6 @@ class UartLink(Link):
         clean = False
         for c in rx.chars:
             if abs(c[0] - tf) < 0.5:
-                clean = lsr == 0 and c[4] == value and c[6] == lcr
+                clean = lsr == 0 and c[4] == value and c[6] == lcr and same_rate(c[5], baud, lcr)
                 break
         receive(self, UART, rx, tf, end, value, lsr, baud, lcr, clean)

@@ -187,3 +187,13 @@ def test_baud_6_percent_off_goes_slow_and_errs():
     out, notes = send(lnk, b"\x55\x00\xff\x81", baud=122400)
     assert [d.payload for d in out] != [("rx", v, 0) for v in b"\x55\x00\xff\x81"]
     assert notes
+
+
+def test_a_byte_read_right_at_a_baud_that_does_not_align_is_still_annotated():
+    # 0xFF survives a 21 % faster receiver by luck (all ones); the link still says
+    # the receiver was not at the sender's rate
+    lnk = link()
+    lnk.feed(cfg(0, "vision", 140000))
+    out, notes = send(lnk, b"\xff")
+    assert [d.payload for d in out] == [("rx", 0xFF, 0)]
+    assert [n.payload for n in notes] == [(0xFF, 140000, LCR_8N1)]
