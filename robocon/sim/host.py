@@ -109,9 +109,9 @@ class BoardHost:
         return lambda level: gpio.drive(number, level)
 
     def _follow_pin(self, pin: str, fn) -> None:
-        """Call ``fn(level)`` synchronously whenever this chip's output ``pin`` changes."""
+        """Call ``fn(level)`` synchronously whenever the level of this chip's ``pin`` changes."""
         gpio, number = self._gpio_pin(pin)
-        gpio.watch_output(number, fn)
+        gpio.watch_level(number, fn)
 
     def _pin_level(self, pin: str):
         gpio, number = self._gpio_pin(pin)

@@ -103,3 +103,14 @@ def test_spi_slave_load_frame_stale():
     assert r.SPSR & 0x80
     assert r.SPDR == 0xC3
     assert not r.SPSR & 0x80
+
+
+def test_a_level_watcher_hears_the_pull_up_and_external_drive():
+    chip = Atmega128("mech")
+    r, port = chip.regs, chip.ports["B"]
+    heard = []
+    port.watch_level(2, heard.append)  # input, no pull-up: reads 0
+    r.PORTB = 0x04  # pull-up on: 1
+    port.drive(2, 0)  # an external driver pulls it down
+    r.DDRB = 0x04  # output, PORTB bit set: 1
+    assert heard == [1, 0, 1]

@@ -195,3 +195,20 @@ def test_pll_settings_apply_only_at_a_valid_feed():
     r.PLLFEED = 0xAA
     r.PLLFEED = 0x55
     assert r.PLLSTAT == 0x400 | 0x100 | 0x23
+
+
+def test_a_level_watcher_hears_output_release_and_external_drive():
+    # a local SPI slave's select line: whatever makes IO0PIN's bit change, the slave must know
+    chip = Lpc2131("t")
+    r, gpio = chip.regs, chip.gpio0
+    heard = []
+    gpio.watch_level(7, heard.append)  # an unconnected input reads high (pull-up)
+    r.IO0DIR = 1 << 7
+    r.IO0CLR = 1 << 7  # selected
+    r.IO0SET = 1 << 7
+    r.IO0CLR = 1 << 7
+    gpio.drive(7, 1)  # a level from outside does not move an output
+    r.IO0DIR = 0  # released: the pin now reads the external level, 1
+    gpio.drive(7, 0)  # and follows it while an input
+    assert heard == [0, 1, 0, 1, 0]
+    assert heard[-1] == gpio.level(7)

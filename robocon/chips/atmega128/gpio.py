@@ -4,7 +4,7 @@ Each pin is a port ``"PA0"`` .. ``"PG4"``: an output pin (DDR = 1) emits its lev
 when it becomes an output and on every change; a level delivered to the port is
 what PINx reads for an input. An input pin no one drives reads its pull-up, i.e.
 PORTx's bit (1 = pull-up on). Alternate pin functions (USART, SPI) do not gate
-the port logic here. ``watch_output(pin, fn)``, ``drive(pin, level)`` and
+the port logic here. ``watch_level(pin, fn)``, ``drive(pin, level)`` and
 ``level(pin)`` serve on-board wires, as on the LPC.
 """
 
@@ -17,8 +17,9 @@ class AvrPort(OutputPins):
     __slots__ = (
         "_drive",
         "_names",
-        "_out_watch",
+        "_level_watch",
         "_outmask",
+        "_seen",
         "ddr",
         "driven",
         "inp",
@@ -39,7 +40,8 @@ class AvrPort(OutputPins):
         self._drive = 0
         self._outmask = 0
         self._names = [f"P{letter}{n}" for n in range(PORT_WIDTH[letter])]
-        self._out_watch: dict[int, list] = {}
+        self._level_watch: dict[int, list] = {}
+        self._seen: dict[int, int] = {}  # the level each watched pin had when last told
         for n, name in enumerate(self._names):
             mcu.add_port(name, lambda level, n=n: self.drive(n, level))
 
@@ -50,6 +52,8 @@ class AvrPort(OutputPins):
             self.inp |= bit
         else:
             self.inp &= ~bit
+        if self._level_watch:
+            self._tell_watchers()
 
     def level(self, pin: int) -> int:
         return self._r_pin() >> pin & 1

@@ -14,7 +14,7 @@ Ports (``PORTS``):
   PWM1 .. PWM6                   out (duty, period_ns)
 SPI0 and the SSP in master mode reach their bus through ``chip.spi0.attach(ep)``
 / ``chip.ssp.attach(ep)``. On-board wires: ``chip.gpio0.drive(pin, level)`` into a
-pin (DRDY, encoder direction), ``chip.gpio0.watch_output(pin, fn)`` out of one
+pin (DRDY, encoder direction), ``chip.gpio0.watch_level(pin, fn)`` out of one
 (a local slave's SSEL), ``chip.gpio0.level(pin)``. ``chip.on_reset`` is called on
 a watchdog reset.
 """

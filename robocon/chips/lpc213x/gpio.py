@@ -7,8 +7,8 @@ to the port updates IOPIN. A pin is driven by GPIO only while PINSEL selects GPI
 no robot firmware does, so port 1 ignores PINSEL2).
 
 Other peripherals of the chip observe pins without ports: ``watch_input(pin, fn)``
-calls ``fn(level)`` on an input level change (EXTINT), ``watch_output(pin, fn)`` on an
-output level change (a local SPI slave's SSEL), and ``level(pin)`` reads a pin.
+calls ``fn(level)`` on an input level change (EXTINT), ``watch_level(pin, fn)`` on any
+change of what ``level(pin)`` reads (a local SPI slave's SSEL).
 ``drive(pin, level)`` is an on-board wire into an input (the ADS1255's DRDY).
 """
 
@@ -21,8 +21,9 @@ class GpioPort(OutputPins):
         "_gpio",
         "_in_watch",
         "_names",
-        "_out_watch",
+        "_level_watch",
         "_outmask",
+        "_seen",
         "_pinsel",
         "_valid",
         "dir",
@@ -45,7 +46,8 @@ class GpioPort(OutputPins):
         self._outmask = 0
         self._names = [f"P{n}.{pin}" for pin in range(32)]
         self._in_watch: dict[int, list] = {}
-        self._out_watch: dict[int, list] = {}
+        self._level_watch: dict[int, list] = {}
+        self._seen: dict[int, int] = {}  # the level each watched pin had when last told
         for pin in range(32):
             if valid >> pin & 1:
                 mcu.add_port(
@@ -73,6 +75,8 @@ class GpioPort(OutputPins):
             if watchers:
                 for fn in watchers:
                     fn(1 if level else 0)
+            if self._level_watch:
+                self._tell_watchers()
 
     def watch_input(self, pin: int, fn) -> None:
         self._in_watch.setdefault(pin, []).append(fn)
