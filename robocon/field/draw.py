@@ -110,11 +110,17 @@ def _base(field, px_per_mm: float):
     return img, cv
 
 
+def write_png(path_png, img: np.ndarray) -> None:
+    """cv2.imwrite reports failure only by its result: make it an OSError."""
+    if not cv2.imwrite(str(Path(path_png)), img):
+        raise OSError(f"cannot write the image {path_png}")
+
+
 def draw_field(path_png, field=None, px_per_mm: float = 0.1) -> np.ndarray:
     """Write the annotated top-down field (grid, zones, numbered places, coordinates)."""
     field = field if field is not None else load_field()
     img, _ = _base(field, px_per_mm)
-    cv2.imwrite(str(Path(path_png)), img)
+    write_png(path_png, img)
     return img
 
 
@@ -192,5 +198,5 @@ def draw_trajectories(path_png, paths: dict, field=None, px_per_mm: float = 0.1,
         cv2.putText(img, name, (x0 + 50, y), cv2.FONT_HERSHEY_SIMPLEX, 0.5, (0, 0, 0), 1, cv2.LINE_AA)
         y += 24
     cv2.putText(img, "dot: start, cross: end", (x0, y + 10), cv2.FONT_HERSHEY_SIMPLEX, 0.4, (80, 80, 80), 1, cv2.LINE_AA)
-    cv2.imwrite(str(Path(path_png)), img)
+    write_png(path_png, img)
     return img

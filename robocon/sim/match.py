@@ -6,7 +6,9 @@ process. It writes into the output folder ``capture.rbcap``, the world log
 and score), ``trajectory.png`` and, with ``video``, ``match.mp4``; the pictures
 are drawn afterwards from the capture's header and the world log (sim/outputs.py).
 It returns the summary. A board failure stops the match with a ``BoardFault``
-after the capture, the world log (up to that point) and the summary have been written.
+after the capture, the world log (up to that point) and the summary have been
+written. An output that cannot be written is an ``OutputError`` (a bad ``--out``);
+the summary is written before the pictures, so a picture's failure loses nothing else.
 
 The referee keeps the contest's clock (3 minutes, field/referee.py) whatever the
 run length ``duration_s``: a shorter run ends before the referee's ``match_end``
@@ -17,6 +19,7 @@ import hashlib
 import importlib
 import json
 import time
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -39,10 +42,24 @@ from robocon.units import US, S
 
 MODES = ("multiprocess", "inprocess")
 QUANTUM_RANGE_US = (50, 5000)
+MAX_WATCHDOG_S = 1e6  # poll() takes its time-out in int milliseconds
 
 
 class ConfigError(ValueError):
     pass
+
+
+class OutputError(ConfigError):
+    """An output of the match cannot be written (a bad ``--out``)."""
+
+
+@contextmanager
+def _writing(path):
+    try:
+        yield
+    except OSError as exc:
+        detail = f"cannot write {path}: {exc.strerror}" if exc.strerror else str(exc)
+        raise OutputError(f"--out: {detail}") from None
 
 
 @dataclass
@@ -66,8 +83,10 @@ class MatchConfig:
             raise ConfigError(f"--quantum-us: {self.quantum_us} is outside {lo}..{hi}")
         if not 0 < self.duration_s <= 3600:
             raise ConfigError(f"--duration: {self.duration_s:g} s is outside (0, 3600]")
-        if self.watchdog_s <= 0:
-            raise ConfigError(f"--watchdog: {self.watchdog_s:g} s must be positive")
+        if self.duration_s * S < self.quantum_us * US:
+            raise ConfigError(f"--duration: {self.duration_s:g} s is shorter than one quantum ({self.quantum_us} us)")
+        if not 0 < self.watchdog_s <= MAX_WATCHDOG_S:
+            raise ConfigError(f"--watchdog: {self.watchdog_s:g} s is outside (0, {MAX_WATCHDOG_S:g}]")
 
     def simulated(self) -> dict:
         """The part of the configuration that decides what the match computes.
@@ -145,7 +164,10 @@ class Match:
             "rom": self.rom,
         }
         self.header = header
-        self.capture = sink if sink is not None else CaptureWriter(capture_path, header)
+        if sink is None:
+            with _writing(capture_path):
+                sink = CaptureWriter(capture_path, header)
+        self.capture = sink
         self.watchdog = None
         self.boards = []
 
@@ -230,16 +252,17 @@ class _Recorder:
 def run_match(cfg: MatchConfig, progress=None) -> dict:
     """Run a whole match; returns the summary (also written to ``<out>/summary.json``)."""
     from robocon.field.referee import Referee
-    from robocon.sim import outputs
 
     out = Path(cfg.out)
-    out.mkdir(parents=True, exist_ok=True)
+    with _writing(out):
+        out.mkdir(parents=True, exist_ok=True)
     capture_path = out / CAPTURE_NAME
     wall_start = time.perf_counter()
     period = worldlog.sample_period(cfg.quantum_us * US)
     match = Match(cfg, capture_path, trace_ns=period)
     referee = Referee(match.world.field)
-    log = worldlog.WorldLogWriter(out / worldlog.WORLDLOG_NAME, match.world, period, match.traced)
+    with _writing(out / worldlog.WORLDLOG_NAME):
+        log = worldlog.WorldLogWriter(out / worldlog.WORLDLOG_NAME, match.world, period, match.traced)
     recorder = _Recorder(match, log, referee, period)
     fault = None
     estimated = None
@@ -257,14 +280,12 @@ def run_match(cfg: MatchConfig, progress=None) -> dict:
         wall_end = time.perf_counter()
         estimated = _estimated_pose(match) if fault is None else None
     finally:
-        recorder.finish({"main": estimated} if estimated is not None and "main" in match.traced else {})
+        board = worldlog.ESTIMATOR_BOARD
+        recorder.finish({board: estimated} if estimated is not None and board in match.traced else {})
         match.close()
     virtual_s = match.hub.now / S
     loop_s = wall_end - wall_loop
     made = {"capture": CAPTURE_NAME, "world_log": worldlog.WORLDLOG_NAME}
-    made["trajectory"] = outputs.draw_trajectory(out / worldlog.WORLDLOG_NAME, capture_path, out / outputs.TRAJECTORY_NAME).name
-    if cfg.video:
-        made["video"] = outputs.write_video(out / worldlog.WORLDLOG_NAME, capture_path, out / outputs.VIDEO_NAME).name
     summary = {
         "seed": cfg.seed,
         "duration_s": virtual_s,
@@ -288,12 +309,36 @@ def run_match(cfg: MatchConfig, progress=None) -> dict:
     }
     if fault is not None:
         summary["error"] = {"board": fault.board, "t_ns": fault.t_ns, "cause": fault.cause}
-    (out / SUMMARY_NAME).write_text(json.dumps(summary, indent=2) + "\n")
-    if fault is not None:
         if fault.log:
-            (out / "fault.log").write_text(fault.log)
+            with _writing(out / "fault.log"):
+                (out / "fault.log").write_text(fault.log)
+    _write_summary(out, summary)  # first: a picture that cannot be written loses nothing else
+    try:
+        _draw(out, capture_path, cfg.video, made)
+    except OutputError:
+        if fault is None:
+            raise  # after a board fault, the fault is the news; the summary lists what was drawn
+    _write_summary(out, summary)
+    if fault is not None:
         raise fault
     return summary
+
+
+def _draw(out: Path, capture_path: Path, video: bool, made: dict) -> None:
+    """The pictures, from the capture header and the world log; ``made`` lists them."""
+    from robocon.sim import outputs
+
+    log_path = out / worldlog.WORLDLOG_NAME
+    with _writing(out / outputs.TRAJECTORY_NAME):
+        made["trajectory"] = outputs.draw_trajectory(log_path, capture_path, out / outputs.TRAJECTORY_NAME).name
+    if video:
+        with _writing(out / outputs.VIDEO_NAME):
+            made["video"] = outputs.write_video(log_path, capture_path, out / outputs.VIDEO_NAME).name
+
+
+def _write_summary(out: Path, summary: dict) -> None:
+    with _writing(out / SUMMARY_NAME):
+        (out / SUMMARY_NAME).write_text(json.dumps(summary, indent=2) + "\n")
 
 
 def _both(first, second):
@@ -306,7 +351,7 @@ def _both(first, second):
 
 def _estimated_pose(match: Match):
     for node in match.boards:
-        if node.name == "main":
+        if node.name == worldlog.ESTIMATOR_BOARD:
             pose = node.report().get("pose")
             return tuple(pose) if pose else None
     return None

@@ -109,6 +109,9 @@ def test_cli_replay_exit_codes(skeleton, tmp_path):
     (["--fault", "rs485:ber=lots"], "rs485:ber=lots"),
     (["--fault", "nolink:drop=0.1"], "nolink"),
     (["--wiring", "/nonexistent.toml"], "nonexistent"),
+    (["--watchdog", "nan"], "--watchdog"),
+    (["--watchdog", "1e7"], "--watchdog"),
+    (["--quantum-us", "5000", "--duration", "0.004"], "shorter than one quantum"),
 ])
 def test_bad_match_options_get_one_line_and_exit_2(args, words, tmp_path):
     result = _cli("match", "--duration", "0.1", "--no-progress", "--out", str(tmp_path), *args)
@@ -124,7 +127,7 @@ def test_the_quick_start_match_drives_two_metres_and_stops_in_ten_seconds(tmp_pa
     assert "virtual s" in result.stderr  # the progress bar
     s = json.loads((tmp_path / "summary.json").read_text())
     assert s["mode"] == "multiprocess" and s["duration_s"] == 10.0 and s["quantum_us"] == 1000
-    (x0, y0, h0), (x1, y1, h1) = s["start_pose_true"], s["final_pose_true"]
+    (x0, y0, _), (x1, y1, _) = s["start_pose_true"], s["final_pose_true"]
     # 2 m and no further: after the line (about 3 s) the robot stands still for 7 s
     assert 1950 < ((x1 - x0) ** 2 + (y1 - y0) ** 2) ** 0.5 < 2050
     ex, ey, _ = s["final_pose_estimated"]

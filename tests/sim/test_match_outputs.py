@@ -184,3 +184,21 @@ def test_cli_match_video_writes_every_output(tmp_path, capsys):
     for name in ("capture.rbcap", "world.jsonl", "summary.json", "trajectory.png", "match.mp4"):
         assert (tmp_path / name).stat().st_size > 0, name
     assert "match.mp4" in capsys.readouterr().out
+
+
+def test_an_output_that_cannot_be_written_is_one_line_exit_2_and_keeps_the_rest(tmp_path, capsys):
+    (tmp_path / outputs.VIDEO_NAME).mkdir()  # the video's path is taken by a folder
+    assert cli_main(["match", "--duration", "0.2", "--no-progress", "--mode", "inprocess", "--video",
+                     "--out", str(tmp_path)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and outputs.VIDEO_NAME in err[0] and "--out" in err[0]
+    summary = json.loads((tmp_path / "summary.json").read_text())  # written before the pictures
+    assert summary["outputs"]["capture"] == "capture.rbcap" and "video" not in summary["outputs"]
+    assert (tmp_path / "capture.rbcap").stat().st_size > 0
+
+
+def test_a_world_log_path_taken_by_a_folder_stops_before_the_match(tmp_path, capsys):
+    (tmp_path / "world.jsonl").mkdir()
+    assert cli_main(["match", "--duration", "0.2", "--no-progress", "--out", str(tmp_path)]) == 2
+    assert "world.jsonl" in capsys.readouterr().err
+    assert not (tmp_path / "summary.json").exists()
