@@ -171,6 +171,8 @@ class Channel:
         missing = _LENGTH.size + n - len(buf)
         if missing > 0:
             buf += self._read_exactly(missing)
+        elif missing < 0:
+            raise EOFError("bytes after the message: the grant/answer alternation is broken")
         return marshal.loads(memoryview(buf)[_LENGTH.size:])
 
     def _read_exactly(self, n: int) -> bytes:
@@ -184,11 +186,14 @@ class Channel:
         return b"".join(parts)
 
     def close(self) -> None:
+        """Close both ends once (a second call must not close an fd number reused since)."""
         for fd in (self.rfd, self.wfd):
-            try:
-                os.close(fd)
-            except OSError:
-                pass
+            if fd >= 0:
+                try:
+                    os.close(fd)
+                except OSError:
+                    pass
+        self.rfd = self.wfd = -1
 
 
 class RemoteNode:
@@ -316,7 +321,13 @@ def start_remote(name: str, make_host, watchdog_s: float, others: list) -> Remot
         name=f"robocon-{name}",
         daemon=True,
     )
-    process.start()
-    os.close(down_r)
-    os.close(up_w)
+    try:
+        process.start()
+    except BaseException:
+        os.close(up_r)
+        os.close(down_w)
+        raise
+    finally:
+        os.close(down_r)  # the child's ends, now the child's alone
+        os.close(up_w)
     return RemoteNode(name, process, Channel(up_r, down_w), watchdog_s)
