@@ -19,13 +19,12 @@ from robocon.bus.capture import CaptureReader
 from robocon.field.draw import draw_trajectories
 from robocon.field.layout import load_field
 from robocon.field.video import TopDownVideo
-from robocon.sim.worldlog import WorldLogReader
+from robocon.sim.worldlog import ESTIMATOR_BOARD, WorldLogReader
 from robocon.units import MS, S
 
 TRAJECTORY_NAME = "trajectory.png"
 VIDEO_NAME = "match.mp4"
 FRAME_NS = 40 * MS
-ESTIMATED_BOARD = "main"  # whose trace is our robot's estimated pose
 TRUE_BGR, EST_BGR = (0, 0, 255), (255, 255, 0)
 #: other robots' path colours: none close to ours, nor to the floor, the lines, the zones and the places
 OTHER_BGR = [(200, 0, 200), (0, 0, 0), (0, 255, 255), (180, 130, 255), (20, 70, 140), (90, 90, 90)]
@@ -55,7 +54,7 @@ def draw_trajectory(log_path, capture_path, png_path) -> Path:
     for sample in log.world():
         for name, pose in sample.poses.items():
             paths[name].append(pose[:2])
-    legend = {"robot (true)": paths.pop("robot"), "robot (est)": [v[:2] for _t, v in log.trace(ESTIMATED_BOARD)]}
+    legend = {"robot (true)": paths.pop("robot"), "robot (est)": [v[:2] for _t, v in log.trace(ESTIMATOR_BOARD)]}
     legend.update(paths)
     title = f"seed {header['seed']}, {header['config']['duration_s']:g} s"
     draw_trajectories(png_path, legend, _field(header), colours=path_colours(log.robots), title=title)
@@ -83,7 +82,7 @@ def write_video(log_path, capture_path, video_path) -> Path:
     outlines = {r["name"]: tuple(r["outline_mm"]) for r in robots}
     colours = {r["name"]: tuple(r["colour"]) for r in robots if r["colour"] is not None}
     block_colour = {b["name"]: b["colour"] for b in log.header["blocks"]}
-    estimates = log.trace(ESTIMATED_BOARD)
+    estimates = log.trace(ESTIMATOR_BOARD)
     events = log.referee()
     pending_est = next(estimates, None)
     event = next(events, None)

@@ -21,6 +21,7 @@ VERSION = 1
 #: Target sampling period: the main board's control period (thesis 5.3), one sample per motion step.
 PERIOD_NS = 20 * MS
 DECIMALS = 3  # mm and degrees: a micrometre, as the summary's poses
+ESTIMATOR_BOARD = "main"  # whose trace is our robot's estimated pose (the FLS dead reckoning, 4.3)
 
 
 class WorldLogError(ValueError):

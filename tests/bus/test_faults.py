@@ -2,9 +2,14 @@
 
 import pytest
 
-from robocon.bus.faults import LinkFaults, check_fault_links, parse_fault_spec, parse_fault_specs
+from robocon.bus.faults import (
+    LinkFaults,
+    check_fault_links,
+    parse_fault_spec,
+    parse_fault_specs,
+)
 from robocon.bus.link import make_link
-from robocon.bus.records import CFG, DROPPED, INJECTED, SPI, UART, WIRE, Record, NOTE
+from robocon.bus.records import CFG, DROPPED, INJECTED, NOTE, SPI, UART, WIRE, Record
 from robocon.bus.serial_line import LCR_8N1, LSR_BI, LSR_FE, frame_time_ns
 from robocon.units import MS
 

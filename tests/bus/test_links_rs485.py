@@ -1,7 +1,16 @@
 """RS-485 bus: drivers, echo, collisions, cut characters, undriven characters."""
 
 from robocon.bus.link import make_link
-from robocon.bus.records import CFG, COLLISION, NOTE, RS485, TRUNCATED, UNDRIVEN, WIRE, Record
+from robocon.bus.records import (
+    CFG,
+    COLLISION,
+    NOTE,
+    RS485,
+    TRUNCATED,
+    UNDRIVEN,
+    WIRE,
+    Record,
+)
 from robocon.bus.serial_line import LCR_8N1, LSR_FE, frame_time_ns
 from robocon.units import MS
 

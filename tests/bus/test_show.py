@@ -5,7 +5,19 @@ import json
 import pytest
 
 from robocon.bus.capture import CaptureError, CaptureWriter
-from robocon.bus.records import CFG, COLLISION, DROPPED, LOAD, NOTE, RS485, SENSOR, SPI, UART, WIRE, Record
+from robocon.bus.records import (
+    CFG,
+    COLLISION,
+    DROPPED,
+    LOAD,
+    NOTE,
+    RS485,
+    SENSOR,
+    SPI,
+    UART,
+    WIRE,
+    Record,
+)
 from robocon.bus.show import show_lines
 from robocon.protocols import gyro_frame, nav_frame, rs485, vision
 

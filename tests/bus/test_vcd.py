@@ -6,7 +6,18 @@ import subprocess
 import pytest
 
 from robocon.bus.capture import CaptureWriter
-from robocon.bus.records import CFG, COLLISION, FRAMING, LOAD, NOTE, RS485, SPI, UART, WIRE, Record, NOTE
+from robocon.bus.records import (
+    CFG,
+    COLLISION,
+    FRAMING,
+    LOAD,
+    NOTE,
+    RS485,
+    SPI,
+    UART,
+    WIRE,
+    Record,
+)
 from robocon.bus.serial_line import frame_time_ns
 from robocon.bus.vcd import DEFAULT_SPI_HZ, LEAD_NS, TIMESCALE_NS, export_vcd
 from robocon.protocols import nav_frame, rs485, vision

@@ -1,7 +1,6 @@
 """Field file, planning grid, drawing, camera projection, referee and video."""
 
 from math import cos, radians, sin, tan
-from pathlib import Path
 
 import cv2
 import numpy as np
