@@ -17,7 +17,7 @@ from robocon.bus.records import KIND_NAMES, NOTE, SENSOR, Record
 from robocon.sim import wiring as wiring_mod
 from robocon.sim.host import BoardHost
 from robocon.sim.match import Match, MatchConfig
-from robocon.sim.playback import PlaybackWorld, solo_hub
+from robocon.sim.playback import Feed, PlaybackWorld, solo_hub
 from robocon.units import US, S, fmt_time
 
 
@@ -143,17 +143,22 @@ def _replay_board(reader, header: dict, board: str) -> ReplayResult:
     wiring_mod.check(wiring, "recorded wiring")
     host = BoardHost(board, wiring, cfg.seed, header.get("rom"))
     comparer = _Comparer(CaptureReader(reader.path), _is_output_of(board))
-    world = PlaybackWorld()
-    hub, peers = solo_hub(host, wiring, cfg.seed, parse_fault_specs(cfg.faults), cfg.quantum_us * US, world,
-                          comparer)
-    for rec in reader:
+    peers: dict = {}
+
+    def route(rec):
         if rec.flags & NOTE:
-            continue
+            return
         if rec.kind == SENSOR:
             if rec.src == board:
                 world.add((rec.t_ns, board, rec.payload[0], rec.payload[1]))
         elif rec.src in peers:
             peers[rec.src].add(rec)
+
+    feed = Feed(reader, route)  # the peers' records, read up to the end of each quantum as it comes
+    world = PlaybackWorld(feed=feed)
+    hub, solo_peers = solo_hub(host, wiring, cfg.seed, parse_fault_specs(cfg.faults), cfg.quantum_us * US, world,
+                               comparer, feed)
+    peers.update(solo_peers)
     duration = round(cfg.duration_s * S / hub.quantum) * hub.quantum
     try:
         hub.run(duration)
