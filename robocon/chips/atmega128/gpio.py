@@ -52,7 +52,7 @@ class AvrPort(OutputPins):
             self.inp |= bit
         else:
             self.inp &= ~bit
-        if self._level_watch:
+        if pin in self._level_watch:
             self._tell_watchers()
 
     def level(self, pin: int) -> int:

@@ -67,13 +67,15 @@ class ExtInt:
             self.vic.set_line(_CHANNEL_BITS[eint])
 
     def _w_extint(self, v):
-        for eint in range(4):
-            bit = 1 << eint
-            if v & bit and self.flags & bit:
-                if not self.mode & bit and self._active(eint):
-                    continue  # level mode: held while the level holds
-                self.flags &= ~bit
-                self.vic.clear_line(_CHANNEL_BITS[eint])
+        clear = v & self.flags & 0x0F
+        while clear:
+            bit = clear & -clear
+            clear ^= bit
+            eint = bit.bit_length() - 1
+            if not self.mode & bit and self._active(eint):
+                continue  # level mode: held while the level holds
+            self.flags &= ~bit
+            self.vic.clear_line(_CHANNEL_BITS[eint])
 
     def _w_mode(self, v):
         self.mode = v & 0x0F

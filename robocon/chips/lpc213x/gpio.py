@@ -75,7 +75,7 @@ class GpioPort(OutputPins):
             if watchers:
                 for fn in watchers:
                     fn(1 if level else 0)
-            if self._level_watch:
+            if pin in self._level_watch:
                 self._tell_watchers()
 
     def watch_input(self, pin: int, fn) -> None:

@@ -38,6 +38,7 @@ class Spi0:
         "_frame_ns",
         "_hz",
         "_mode",
+        "_ssel0_in",
         "busy",
         "endpoint",
         "gpio",
@@ -72,6 +73,12 @@ class Spi0:
         self._mode = 0
         self._frame_ns = None
         self._hz = 0.0
+        self._ssel0_in = False  # PINSEL gives P0.7 to SPI0's SSEL0 input (the MODF check)
+        if pinsel is not None:
+            pinsel.watch(self._pinsel_changed)
+
+    def _pinsel_changed(self) -> None:
+        self._ssel0_in = self.pinsel.selected(SSEL0)
 
     def attach(self, endpoint) -> None:
         """Connect the SPI bus endpoint that answers this master's frames."""
@@ -106,24 +113,23 @@ class Spi0:
         self.spsr &= ~(ROVR | ABRT)
         return v
 
-    def _access_dr(self) -> None:
-        if self._armed:
+    def _r_spdr(self):
+        if self._armed:  # S0SPSR was read with SPIF set: this access clears it
             self._armed = False
             self.spsr &= ~(SPIF | WCOL)
-
-    def _r_spdr(self):
-        self._access_dr()
         return self.rx
 
     def _w_spdr(self, v):
-        self._access_dr()
+        if self._armed:
+            self._armed = False
+            self.spsr &= ~(SPIF | WCOL)
         if not self.spcr & MSTR:
             return
         if self.busy:
             self.spsr |= WCOL
             self._flag()
             return
-        if self.pinsel is not None and self.pinsel.selected(SSEL0) and not self.gpio.level(SSEL0[0]):
+        if self._ssel0_in and not self.gpio.level(SSEL0[0]):
             self.spsr |= MODF
             self.spcr &= ~MSTR
             return
