@@ -1,0 +1,78 @@
+"""Where a match's wall time goes, part by part, in virtual-time units.
+
+Runs the walking-skeleton match in process and times each part of the hub's
+quantum with ``time.perf_counter``: every board's and motor box's grants, the
+world's steps, the links (merge, feed, flush), the capture writing, the rest.
+Prints milliseconds of wall time per virtual second, and each part's events per
+virtual second where it has a board core. The figures feed docs/PERFORMANCE.md
+("Where the time goes"). Run:
+
+    .venv/bin/python scripts/profile_match.py --duration 10
+"""
+
+import argparse
+import tempfile
+import time
+from collections import defaultdict
+
+from robocon.bus.capture import CaptureWriter
+from robocon.chips.core import Mcu
+from robocon.field.world import World
+from robocon.sim import hub as hub_mod
+from robocon.sim import nodes
+from robocon.sim.match import MatchConfig, run_match
+
+_wall: dict = defaultdict(float)
+_events: dict = defaultdict(int)
+
+
+def _timed(cls, name: str, part):
+    """Wrap ``cls.name`` so that its wall time adds to ``_wall[part(self)]``."""
+    inner = getattr(cls, name)
+
+    def wrapper(self, *args):
+        t0 = time.perf_counter()
+        try:
+            return inner(self, *args)
+        finally:
+            _wall[part(self)] += time.perf_counter() - t0
+
+    setattr(cls, name, wrapper)
+
+
+def _count_events() -> None:
+    inner = Mcu.at
+
+    def at(self, t, fn, arg=None):
+        _events[self.name] += 1
+        return inner(self, t, fn, arg)
+
+    Mcu.at = at
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--duration", type=float, default=10.0)
+    args = ap.parse_args()
+    _timed(nodes.LocalNode, "grant", lambda node: node.name)
+    _timed(World, "step_to", lambda _w: "world")
+    _timed(hub_mod.Hub, "_route", lambda _h: "links (merge, feed, flush)")
+    _timed(hub_mod.Hub, "_take_due", lambda _h: "deliveries due")
+    _timed(CaptureWriter, "write_many", lambda _c: "capture writing")
+    _count_events()
+    with tempfile.TemporaryDirectory() as out:
+        t0 = time.perf_counter()
+        summary = run_match(MatchConfig(duration_s=args.duration, mode="inprocess", out=out))
+        total = time.perf_counter() - t0
+    vs = summary["duration_s"]
+    print(f"{'part':28} {'ms per virtual s':>16} {'events per virtual s':>21}")
+    for part, wall in sorted(_wall.items(), key=lambda kv: -kv[1]):
+        events = f"{_events[part] / vs:>21.0f}" if part in _events else ""
+        print(f"{part:28} {wall / vs * 1000:>16.1f} {events}")
+    rest = total - sum(_wall.values())
+    print(f"{'rest (hub, outputs, set-up)':28} {rest / vs * 1000:>16.1f}")
+    print(f"{'total':28} {total / vs * 1000:>16.1f}   ({vs / total:.2f}x real time, drawing included)")
+
+
+if __name__ == "__main__":
+    main()
