@@ -4,22 +4,27 @@ Runs the walking-skeleton match in process and times each part of the hub's
 quantum with ``time.perf_counter``: every board's and motor box's grants, the
 world's steps, the links (merge, feed, flush), the capture writing, the rest.
 Prints milliseconds of wall time per virtual second, and each part's events per
-virtual second where it has a board core. The figures feed docs/PERFORMANCE.md
-("Where the time goes"). Run:
+virtual second where it has a board core. With ``--mode multiprocess`` it prints,
+for each board process, the time it ran its board and the time it waited for the
+hub's grants. The figures feed docs/PERFORMANCE.md ("Where the time goes"). Run:
 
     .venv/bin/python scripts/profile_match.py --duration 10
+    .venv/bin/python scripts/profile_match.py --duration 10 --mode multiprocess
 """
 
 import argparse
+import os
 import tempfile
 import time
 from collections import defaultdict
+from pathlib import Path
 
 from robocon.bus.capture import CaptureWriter
 from robocon.chips.core import Mcu
 from robocon.field.world import World
 from robocon.sim import hub as hub_mod
 from robocon.sim import nodes
+from robocon.sim.host import BoardHost
 from robocon.sim.match import MatchConfig, run_match
 
 _wall: dict = defaultdict(float)
@@ -50,10 +55,42 @@ def _count_events() -> None:
     Mcu.at = at
 
 
+def _board_processes(stats_dir: str) -> None:
+    """In every board process: time its board and its waits, and leave them in ``stats_dir``."""
+    _timed(BoardHost, "run", lambda host: "run " + host.name)
+    _timed(nodes.Channel, "recv", lambda _c: "wait")
+    leave = os._exit
+
+    def exit_with_stats(code):
+        names = [k for k in _wall if k.startswith("run ")]
+        if names:
+            board = names[0][4:]
+            Path(stats_dir, board).write_text(f"{_wall[names[0]]} {_wall['wait']}")
+        leave(code)
+
+    os._exit = exit_with_stats  # the board process ends with os._exit (sim/nodes.py)
+
+
+def _multiprocess(duration: float) -> None:
+    with tempfile.TemporaryDirectory() as stats, tempfile.TemporaryDirectory() as out:
+        _board_processes(stats)
+        summary = run_match(MatchConfig(duration_s=duration, mode="multiprocess", out=out))
+        vs = summary["duration_s"]
+        print(f"{'board process':14} {'runs its board, ms per virtual s':>33} {'waits for grants':>17}")
+        for path in sorted(Path(stats).iterdir()):
+            run, wait = (float(v) for v in path.read_text().split())
+            print(f"{path.name:14} {run / vs * 1000:>33.1f} {wait / vs * 1000:>17.1f}")
+        print(f"{'match':14} {summary['realtime_factor']:>32.2f}x real time")
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--duration", type=float, default=10.0)
+    ap.add_argument("--mode", choices=("inprocess", "multiprocess"), default="inprocess")
     args = ap.parse_args()
+    if args.mode == "multiprocess":
+        _multiprocess(args.duration)
+        return
     _timed(nodes.LocalNode, "grant", lambda node: node.name)
     _timed(World, "step_to", lambda _w: "world")
     _timed(hub_mod.Hub, "_route", lambda _h: "links (merge, feed, flush)")
