@@ -155,6 +155,7 @@ class CaptureWriter:
         for name in initial_strings(header):
             self._ids[name] = len(self._ids)
         self._buf = bytearray()
+        self._sensor_shapes: dict[tuple, tuple] = {}
         self._count = 0
         self.records_written = 0
         self.closed = False
@@ -210,22 +211,31 @@ class CaptureWriter:
 
     def _write_sensor(self, t, li, si, flags, p) -> None:
         name, values = p
+        shape = (name, type(values), *map(type, values))
+        known = self._sensor_shapes.get(shape)
+        if known is None:
+            known = self._sensor_shape(shape, values)
+        ni, n, tags, packer = known
+        packed = packer.pack(*values)  # first: a value that does not fit must leave the block untouched
+        buf = self._buf
+        buf += _S_SENSOR.pack(SENSOR, t, li, si, flags, ni, n)
+        buf += tags
+        buf += packed
+
+    def _sensor_shape(self, shape: tuple, values):
+        """Name id, count word, value tags and packer of one kind of sample (cached:
+        a sensor port sends the same shape every physics step)."""
+        name = shape[0]
+        if type(values) not in (list, tuple) or len(values) >= _LIST_BIT:
+            raise struct.error("values must be a short tuple or list")
         tags = "".join([_VALUE_TAG[type(v)] for v in values])
         ni = self._ids.get(name)
         if ni is None:
             ni = self._define(name)
         n = len(values) | (_LIST_BIT if type(values) is list else 0)
-        if type(values) not in (list, tuple) or len(values) >= _LIST_BIT:
-            raise struct.error("values must be a short tuple or list")
-        buf = self._buf
-        mark = len(buf)
-        buf += _S_SENSOR.pack(SENSOR, t, li, si, flags, ni, n)
-        buf += tags.encode("ascii")
-        try:
-            buf += struct.pack("<" + tags, *values)
-        except struct.error:
-            del buf[mark:]
-            raise
+        known = (ni, n, tags.encode("ascii"), struct.Struct("<" + tags))
+        self._sensor_shapes[shape] = known
+        return known
 
     def _write_generic(self, t, kind, li, si, flags, p) -> None:
         if not (isinstance(kind, int) and 0 <= kind < _STRING_DEF - _GENERIC):
