@@ -80,15 +80,20 @@ def _parity_bit(value: int, lcr: int) -> int:
     return 1 if select == 2 else 0  # forced 1 / forced 0
 
 
-def frame_bits(value: int, lcr: int) -> list[int]:
-    """Line levels of one character, start bit first (idle and stop are 1)."""
+@cache
+def frame_bits(value: int, lcr: int) -> tuple[int, ...]:
+    """Line levels of one character, start bit first (idle and stop are 1).
+
+    Cached: every character the links see asks for its frame, from a few hundred
+    (value, format) pairs.
+    """
     n = word_length(lcr)
     value &= (1 << n) - 1
     bits = [0] + [(value >> i) & 1 for i in range(n)]
     if parity_enabled(lcr):
         bits.append(_parity_bit(value, lcr))
     bits += [1] * stop_bits(lcr)
-    return bits
+    return tuple(bits)
 
 
 def lcr_name(lcr: int) -> str:

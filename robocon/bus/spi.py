@@ -194,6 +194,7 @@ class SpiLink(Link):
         self._ends: dict[str, tuple[str, str]] = {}  # remote slave name -> (node, port)
         self._by_node: dict[str, str] = {}
         self._modes: dict[str, int] = {}
+        self._targets: dict[str, list] = {}  # a frame's selected names -> its remote slaves
         for sl in spec["slaves"]:
             if sl.get("local"):
                 continue  # a device on the master's board is answered in the master's process
@@ -220,12 +221,16 @@ class SpiLink(Link):
         end_t = rec.t_ns + round(bits * self._period)
         flags = rec.flags & (COLLISION | STALE)
         inj = self.injector
-        for name in names.split("+") if names else ():
-            end = self._ends.get(name)
-            if end is None:
-                continue
-            late = mismatch(mode, self._modes.get(name, mode))
-            got = sampled_word(mosi, bits, late == SLAVE_SHIFTED, self._last_mosi_bit)
+        targets = self._targets.get(names)
+        if targets is None:
+            targets = self._targets[names] = self._targets_of(names)
+        for name, end in targets:
+            slave_mode = self._modes.get(name, mode)
+            if slave_mode == mode:
+                got = mosi & ((1 << bits) - 1)
+            else:
+                late = mismatch(mode, slave_mode)
+                got = sampled_word(mosi, bits, late == SLAVE_SHIFTED, self._last_mosi_bit)
             f = flags
             if inj.active:
                 if inj.dropped():
@@ -240,3 +245,8 @@ class SpiLink(Link):
                                               (got,) + rec.payload[1:]))
             self._out.append(Delivery(end_t, end[0], end[1], ("frame", got, f)))
         self._last_mosi_bit = mosi & 1
+
+    def _targets_of(self, names: str) -> list:
+        """The remote slaves (name, (node, port)) among a frame's selected ``names``."""
+        return [(name, self._ends[name]) for name in names.split("+") if names and name in self._ends]
+
