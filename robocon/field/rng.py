@@ -8,49 +8,50 @@ import zlib
 
 import numpy as np
 
+BLOCK = 4096  # draws fetched from the Generator at a time
+
 
 def component_rng(seed: int, name: str) -> np.random.Generator:
     """The Generator of component ``name`` for match ``seed``."""
     return np.random.Generator(np.random.PCG64(np.random.SeedSequence([seed & 0xFFFFFFFF, zlib.crc32(name.encode())])))
 
 
-class NormalBlock:
-    """Standard normal draws handed out one by one from pre-drawn blocks.
+class _DrawBlock:
+    """Draws of one distribution handed out one by one from pre-drawn blocks.
 
-    A scalar ``Generator.normal()`` costs about a microsecond; the gyro needs one a
-    physics step, so it draws 4096 at a time and indexes them.
+    A scalar Generator draw costs about a microsecond; the gyro needs one a
+    physics step, so ``BLOCK`` are drawn at a time (``draw(BLOCK)``) and indexed.
     """
 
-    __slots__ = ("_rng", "_buf", "_i")
+    __slots__ = ("_draw", "_buf", "_i")
 
-    def __init__(self, rng: np.random.Generator):
-        self._rng = rng
-        self._buf = rng.standard_normal(4096).tolist()
+    def __init__(self, draw):
+        self._draw = draw
+        self._buf = draw(BLOCK).tolist()
         self._i = 0
 
     def next(self) -> float:
         i = self._i
-        if i == 4096:
-            self._buf = self._rng.standard_normal(4096).tolist()
+        if i == BLOCK:
+            self._buf = self._draw(BLOCK).tolist()
             i = 0
         self._i = i + 1
         return self._buf[i]
 
 
-class UniformBlock:
-    """Uniform [0, 1) draws from pre-drawn blocks (as NormalBlock)."""
+class NormalBlock(_DrawBlock):
+    """Standard normal draws of ``rng``."""
 
-    __slots__ = ("_rng", "_buf", "_i")
+    __slots__ = ()
 
     def __init__(self, rng: np.random.Generator):
-        self._rng = rng
-        self._buf = rng.random(4096).tolist()
-        self._i = 0
+        super().__init__(rng.standard_normal)
 
-    def next(self) -> float:
-        i = self._i
-        if i == 4096:
-            self._buf = self._rng.random(4096).tolist()
-            i = 0
-        self._i = i + 1
-        return self._buf[i]
+
+class UniformBlock(_DrawBlock):
+    """Uniform [0, 1) draws of ``rng``."""
+
+    __slots__ = ()
+
+    def __init__(self, rng: np.random.Generator):
+        super().__init__(rng.random)
