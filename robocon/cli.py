@@ -25,18 +25,24 @@ def _command(sub, name: str, help: str, description: str, epilog: str) -> argpar
 
 
 def _add_match(sub):
+    from robocon.sim.match import MODES, QUANTUM_RANGE_US, MatchConfig
+
+    d = MatchConfig()  # the defaults, from the one place that holds them
     p = _command(sub, "match", "run a match; write its capture, world log, summary and pictures",
                  "Run a match of the whole robot on virtual time. Writes to --out: capture.rbcap (every "
                  "record between the boards), world.jsonl (the world log: true poses, blocks, estimated "
                  "pose, referee events), summary.json (final poses, referee timeline and score), "
                  "trajectory.png (true, estimated and other robots' paths) and, with --video, match.mp4.",
                  "example: robocon match --duration 10 --seed 3 --out out/ --fault rs485:ber=1e-4 --video")
-    p.add_argument("--seed", type=int, default=0, help="match seed (default 0)")
-    p.add_argument("--duration", type=float, default=10.0,
-                   help="virtual seconds to run (default 10); the referee keeps its own 3-minute clock")
-    p.add_argument("--out", default="out", help="output folder (default ./out/)")
-    p.add_argument("--mode", default="multiprocess", help="multiprocess (default) or inprocess")
-    p.add_argument("--quantum-us", type=int, default=1000, help="lockstep quantum, 50..5000 us (default 1000)")
+    p.add_argument("--seed", type=int, default=d.seed, help=f"match seed (default {d.seed})")
+    p.add_argument("--duration", type=float, default=d.duration_s,
+                   help=f"virtual seconds to run (default {d.duration_s:g}); the referee keeps its own "
+                        "3-minute clock")
+    p.add_argument("--out", default=d.out, help=f"output folder (default ./{d.out}/)")
+    p.add_argument("--mode", default=d.mode, help=f"{' or '.join(MODES)} (default {d.mode})")
+    lo, hi = QUANTUM_RANGE_US
+    p.add_argument("--quantum-us", type=int, default=d.quantum_us,
+                   help=f"lockstep quantum, {lo}..{hi} us (default {d.quantum_us})")
     p.add_argument(
         "--fault",
         action="append",
@@ -45,10 +51,12 @@ def _add_match(sub):
         help="seeded fault on a link: ber=RATE, drop=RATE, stuck=0|1 (repeatable)",
     )
     p.add_argument("--wiring", help="wiring file (default: the package's wiring.toml)")
-    p.add_argument("--watchdog", type=float, default=10.0, help="wall seconds a board may go silent (default 10)")
+    p.add_argument("--watchdog", type=float, default=d.watchdog_s,
+                   help=f"wall seconds a board may go silent (default {d.watchdog_s:g})")
     p.add_argument("--no-progress", action="store_true", help="do not show the progress bar")
     p.add_argument("--video", action="store_true",
-                   help="also write match.mp4: top-down view, 25 fps of virtual time, with the robot's camera")
+                   help="also write match.mp4: top-down view, about 25 frames a virtual second, "
+                        "with the robot's camera")
     p.set_defaults(func=_cmd_match)
 
 
@@ -122,10 +130,8 @@ def _cmd_export(args) -> int:
 
 def _add_replay(sub):
     p = _command(sub, "replay", "re-run a capture and compare",
-                 (
-            "Re-run the match recorded in a capture and compare every recorded event; with --board, "
-            "run that board's firmware alone on its recorded inputs and compare its outputs."
-        ),
+                 "Re-run the match recorded in a capture and compare every recorded event; with --board, "
+                 "run that board's firmware alone on its recorded inputs and compare its outputs.",
                  "examples:\n  robocon replay out/capture.rbcap\n  robocon replay out/capture.rbcap --board nav")
     p.add_argument("file")
     p.add_argument("--board", help="replay this board alone")
