@@ -88,6 +88,12 @@ class MatchConfig:
         if not 0 < self.watchdog_s <= MAX_WATCHDOG_S:
             raise ConfigError(f"--watchdog: {self.watchdog_s:g} s is outside (0, {MAX_WATCHDOG_S:g}]")
 
+    @property
+    def run_ns(self) -> int:
+        """The run length in virtual ns: ``duration_s`` rounded to whole quanta."""
+        quantum = self.quantum_us * US
+        return round(self.duration_s * S / quantum) * quantum
+
     def simulated(self) -> dict:
         """The part of the configuration that decides what the match computes.
 
@@ -122,7 +128,8 @@ def _world(cfg: MatchConfig):
 
 
 class Match:
-    """One match's parts, built from a configuration; `run()` runs it to the end.
+    """One match's parts, built from a configuration; ``start()`` starts the boards,
+    then ``hub.run`` runs it and ``close()`` stops every process and the capture.
 
     With ``trace_ns`` > 0 the boards whose firmware has ``trace()`` (``self.traced``)
     are sampled every ``trace_ns`` (BoardHost); a replay leaves it 0.
@@ -272,9 +279,8 @@ def run_match(cfg: MatchConfig, progress=None) -> dict:
         recorder.begin()
         tick = recorder if progress is None else _both(recorder, progress)
         wall_loop = time.perf_counter()
-        duration_ns = round(cfg.duration_s * S / match.quantum) * match.quantum
         try:
-            match.hub.run(duration_ns, tick)
+            match.hub.run(cfg.run_ns, tick)
         except BoardFault as exc:
             fault = exc
         wall_end = time.perf_counter()
@@ -283,10 +289,33 @@ def run_match(cfg: MatchConfig, progress=None) -> dict:
         board = worldlog.ESTIMATOR_BOARD
         recorder.finish({board: estimated} if estimated is not None and board in match.traced else {})
         match.close()
+    made = {"capture": CAPTURE_NAME, "world_log": worldlog.WORLDLOG_NAME}
+    walls = (wall_start, wall_loop, wall_end)
+    summary = _summary(cfg, match, referee, start_pose, estimated, walls, capture_path, made)
+    if fault is not None:
+        summary["error"] = {"board": fault.board, "t_ns": fault.t_ns, "cause": fault.cause}
+        if fault.log:
+            with _writing(out / "fault.log"):
+                (out / "fault.log").write_text(fault.log)
+    _write_summary(out, summary)  # first: a picture that cannot be written loses nothing else
+    try:
+        _draw(out, capture_path, cfg.video, made)
+    except OutputError:
+        if fault is None:
+            raise  # after a board fault, the fault is the news; the summary lists what was drawn
+    _write_summary(out, summary)
+    if fault is not None:
+        raise fault
+    return summary
+
+
+def _summary(cfg: MatchConfig, match: Match, referee, start_pose, estimated, walls, capture_path: Path,
+             made: dict) -> dict:
+    """summary.json's content; ``walls`` are the wall-clock times of start, loop start and loop end."""
+    wall_start, wall_loop, wall_end = walls
     virtual_s = match.hub.now / S
     loop_s = wall_end - wall_loop
-    made = {"capture": CAPTURE_NAME, "world_log": worldlog.WORLDLOG_NAME}
-    summary = {
+    return {
         "seed": cfg.seed,
         "duration_s": virtual_s,
         "mode": cfg.mode,
@@ -307,21 +336,6 @@ def run_match(cfg: MatchConfig, progress=None) -> dict:
         },
         "outputs": made,
     }
-    if fault is not None:
-        summary["error"] = {"board": fault.board, "t_ns": fault.t_ns, "cause": fault.cause}
-        if fault.log:
-            with _writing(out / "fault.log"):
-                (out / "fault.log").write_text(fault.log)
-    _write_summary(out, summary)  # first: a picture that cannot be written loses nothing else
-    try:
-        _draw(out, capture_path, cfg.video, made)
-    except OutputError:
-        if fault is None:
-            raise  # after a board fault, the fault is the news; the summary lists what was drawn
-    _write_summary(out, summary)
-    if fault is not None:
-        raise fault
-    return summary
 
 
 def _draw(out: Path, capture_path: Path, video: bool, made: dict) -> None:
@@ -358,5 +372,6 @@ def _estimated_pose(match: Match):
 
 
 def _sha256(path: Path) -> str:
-    return hashlib.sha256(path.read_bytes()).hexdigest()
+    with open(path, "rb") as f:  # streamed: a 3-minute capture is never read whole
+        return hashlib.file_digest(f, "sha256").hexdigest()
 

@@ -18,7 +18,7 @@ from robocon.sim import wiring as wiring_mod
 from robocon.sim.host import BoardHost
 from robocon.sim.match import Match, MatchConfig
 from robocon.sim.playback import Feed, PlaybackWorld, solo_hub
-from robocon.units import US, S, fmt_time
+from robocon.units import US, fmt_time
 
 
 @dataclass
@@ -122,9 +122,8 @@ def _replay_match(reader, header: dict, mode: str) -> ReplayResult:
     match = Match(cfg, None, sink=comparer)
     try:
         match.start()
-        duration = round(cfg.duration_s * S / match.quantum) * match.quantum
         try:
-            match.hub.run(duration)
+            match.hub.run(cfg.run_ns)
             comparer.finish()
         except _Stop:
             pass
@@ -159,9 +158,8 @@ def _replay_board(reader, header: dict, board: str) -> ReplayResult:
     hub, solo_peers = solo_hub(host, wiring, cfg.seed, parse_fault_specs(cfg.faults), cfg.quantum_us * US, world,
                                comparer, feed)
     peers.update(solo_peers)
-    duration = round(cfg.duration_s * S / hub.quantum) * hub.quantum
     try:
-        hub.run(duration)
+        hub.run(cfg.run_ns)
         comparer.finish()
     except _Stop:
         pass
