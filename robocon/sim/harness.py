@@ -50,7 +50,7 @@ class BoardHarness:
     def run_until(self, t_ns: int) -> None:
         q = self.hub.quantum
         while self.hub.now < t_ns:
-            self._step(self.hub.now + q)
+            self.hub.step(self.hub.now + q)
 
     def run_for(self, ns: int) -> None:
         self.run_until(self.hub.now + ns)
@@ -62,10 +62,7 @@ class BoardHarness:
         while getattr(self.firmware, counter) < target:
             if self.hub.now >= deadline:
                 raise HarnessError(f"{self.board}: {counter} did not reach {target} within {limit_ns / MS:g} ms")
-            self._step(self.hub.now + self.hub.quantum)
-
-    def _step(self, t1: int) -> None:
-        self.hub.step(t1)
+            self.hub.step(self.hub.now + self.hub.quantum)
 
     # -- feeding ---------------------------------------------------------------------
     def _at(self, t_ns):
