@@ -7,6 +7,7 @@ configuration cannot silently fall back to a default.
 
 import copy
 
+from robocon.field.camera import CAMERA_DEFAULTS
 from robocon.field.chassis import CHASSIS_DEFAULTS
 from robocon.field.encoders import ENCODER_DEFAULTS
 from robocon.field.fibre import FIBRE_DEFAULTS
@@ -23,11 +24,11 @@ WORLD_DEFAULTS = {
     "encoders": ENCODER_DEFAULTS,
     "fibre": FIBRE_DEFAULTS,
     "others": None,  # other robots: None = others.DEFAULT_OTHERS, {} = none, or name -> {...} (others.py)
-    "camera": {},  # camera overrides (camera.py CAMERA_DEFAULTS)
+    "camera": CAMERA_DEFAULTS,
 }
 
-#: sections whose contents are free-form (their own modules check them)
-_OPEN = ("others", "camera")
+#: sections whose contents are free-form (others.py checks the scripts)
+_OPEN = ("others",)
 
 
 def merge(defaults: dict, override: dict | None, path: str = "") -> dict:

@@ -23,7 +23,7 @@ from math import atan2, cos, degrees, pi, sin
 import pymunk
 
 from robocon.field import chipmunk as cp
-from robocon.field.camera import CAMERA_DEFAULTS, Camera
+from robocon.field.camera import Camera
 from robocon.field.chassis import Chassis
 from robocon.field.config import WORLD_DEFAULTS, merge
 from robocon.field.encoders import MeasuringWheel
@@ -235,7 +235,7 @@ class World:
     @property
     def camera(self) -> Camera:
         if self._camera is None:
-            self._camera = Camera(self.field, merge(CAMERA_DEFAULTS, self.config["camera"]), self.seed)
+            self._camera = Camera(self.field, self.config["camera"], self.seed)
         return self._camera
 
     def render_camera(self, t_ns: int):

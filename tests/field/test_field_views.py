@@ -121,6 +121,12 @@ def test_camera_paints_what_reaches_behind_it_or_out_of_frame_and_nothing_out_of
     assert np.array_equal(frame(at, {"rival_auto": dict(rival, start=[1000.0, -3000.0, 0.0])}), empty)
 
 
+def test_a_mistyped_camera_key_fails_when_the_world_is_built():
+    # the camera is built on its first frame; its configuration is checked at once
+    with pytest.raises(KeyError, match="camera.hfov"):
+        World(config={"others": {}, "camera": {"hfov": 60.0}}, seed=0)
+
+
 def _axes(w):
     from robocon.field.camera import camera_axes
 
