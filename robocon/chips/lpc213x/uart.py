@@ -30,14 +30,14 @@ Break control (LCR bit 6) and the modem interrupt are not modelled.
 
 from collections import deque
 
-from robocon.bus.serial_line import frame_time_ns
+from robocon.bus.serial_line import LSR_BI, LSR_FE, LSR_PE, frame_time_ns
 from robocon.chips.rx_timeout import RxTimeout
 from robocon.units import S
 
 IER_RBR, IER_THRE, IER_RLS = 0x01, 0x02, 0x04
 IIR_NONE, IIR_RLS, IIR_RDA, IIR_CTI, IIR_THRE = 0x01, 0x06, 0x04, 0x0C, 0x02
 IIR_FIFO = 0xC0
-LSR_DR, LSR_OE, LSR_PE, LSR_FE, LSR_BI = 0x01, 0x02, 0x04, 0x08, 0x10
+LSR_DR, LSR_OE = 0x01, 0x02  # PE/FE/BI: serial_line's, they are also the link's receive flags
 LSR_THRE, LSR_TEMT, LSR_RXFE = 0x20, 0x40, 0x80
 LCR_DLAB = 0x80
 FCR_FIFO_EN, FCR_RX_RESET, FCR_TX_RESET = 0x01, 0x02, 0x04
