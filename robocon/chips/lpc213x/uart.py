@@ -30,7 +30,7 @@ Break control (LCR bit 6) and the modem interrupt are not modelled.
 
 from collections import deque
 
-from robocon.bus.serial_line import LSR_BI, LSR_FE, LSR_PE, frame_time_ns
+from robocon.bus.serial_line import LSR_BI, LSR_FE, LSR_PE, frame_time_ns, stop_bits
 from robocon.chips.rx_timeout import RxTimeout
 from robocon.units import S
 
@@ -127,7 +127,7 @@ class Uart:
         self.baud = round(self.pclk / (16 * divisor))
         self.fmt = self.lcr & 0x3F
         self.frame_ns = frame_time_ns(self.baud, self.fmt)
-        self.stop_ns = round((2 if self.fmt & 0x04 else 1) * S / self.baud)
+        self.stop_ns = round(stop_bits(self.fmt) * S / self.baud)
 
     # -- interrupt line -----------------------------------------------------------
     def _update_irq(self) -> None:
