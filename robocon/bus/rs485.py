@@ -56,6 +56,7 @@ from robocon.bus.uart import (
     same_rate,
     stuck_low_break,
     tx_char,
+    waveform,
 )
 
 _RE_MODES = ("not_de", "always")
@@ -231,10 +232,7 @@ class Rs485Link(Link):
                 breaks.append(c[1])
         k = bisect_right(self._de_t, a)
         breaks += self._de_t[k:bisect_left(self._de_t, b)]
-        view = self._view(node)
-        inner = sorted({t for t in breaks if a < t < b})
-        times = [a] + inner
-        levels = [view((t0 + t1) * 0.5) for t0, t1 in zip(times, inner + [b])]
+        times, levels = waveform(breaks, self._view(node), a, b)
         if decode_generic(rx, times, levels, b, self._on_char):
             rx.slow = False
 
