@@ -53,6 +53,7 @@ class Uart:
         "_rbr",
         "baud",
         "cti",
+        "depth",
         "dll",
         "dlm",
         "err_count",
@@ -71,7 +72,6 @@ class Uart:
         "port",
         "prefix",
         "rx",
-        "rx_cap",
         "rxd",
         "scr",
         "stop_ns",
@@ -106,7 +106,7 @@ class Uart:
         self.fifo_en = False
         self._cfg = None
         self.rx = deque()
-        self.rx_cap = 1
+        self.depth = 1  # of each FIFO: 16, or the one-character holding register with FCR.0 = 0
         self.trigger = 1
         self.oe = False
         self.err_count = 0
@@ -150,7 +150,7 @@ class Uart:
         if self.rxd is not None and not self.pinsel.selected(self.rxd):
             return
         rx = self.rx
-        if len(rx) >= self.rx_cap:
+        if len(rx) >= self.depth:
             self.oe = True
         else:
             flags = payload[2]
@@ -213,7 +213,7 @@ class Uart:
         if not self.tx_busy:
             self._start(v & 0xFF)
             self._fifo_emptied()
-        elif len(self.tx) < (FIFO_DEPTH if self.fifo_en else 1):
+        elif len(self.tx) < self.depth:
             self.tx.append(v & 0xFF)
             if len(self.tx) >= 2:
                 self.held_two = True
@@ -274,7 +274,7 @@ class Uart:
             self.err_count = 0
         if v & FCR_TX_RESET:
             self.tx.clear()
-        self.rx_cap = FIFO_DEPTH if enable else 1
+        self.depth = FIFO_DEPTH if enable else 1
         self.trigger = RX_TRIGGER[v >> 6 & 3] if enable else 1
         self._update_irq()
 
