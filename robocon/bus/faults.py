@@ -117,11 +117,10 @@ def check_fault_links(faults: dict[str, LinkFaults], link_names) -> None:
 class FaultInjector:
     """The seeded fault source of one link (or of one side of an SPI link)."""
 
-    __slots__ = ("link", "spec", "ber", "drop", "stuck", "active", "_rng")
+    __slots__ = ("spec", "ber", "drop", "stuck", "active", "_rng")
 
     def __init__(self, link: str, faults: LinkFaults | None, seed: int, stream: int = 0):
         faults = faults or LinkFaults()
-        self.link = link
         self.spec = faults.spec
         self.ber = faults.ber
         self.drop = faults.drop
@@ -148,6 +147,3 @@ class FaultInjector:
         for i in rng.choice(nbits, size=k, replace=False):
             mask |= 1 << int(i)
         return mask
-
-
-NO_FAULTS = LinkFaults()

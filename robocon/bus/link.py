@@ -45,7 +45,6 @@ class Link:
 
     def __init__(self, spec: dict, injector: FaultInjector):
         self.name = spec["name"]
-        self.spec = spec
         self.injector = injector
         self._out: list[Delivery] = []
         self._notes: list[Record] = []

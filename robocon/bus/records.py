@@ -36,7 +36,6 @@ WIRE = 3
 SENSOR = 4
 
 KIND_NAMES = ("uart", "rs485", "spi", "wire", "sensor")
-KIND_BY_NAME = {name: i for i, name in enumerate(KIND_NAMES)}
 
 # flags
 CFG = 0x0001  # configuration of the source's end of the link, not traffic

@@ -19,7 +19,7 @@ class WireLink(Link):
         if injector.ber > 0.0:
             raise ValueError(f"fault spec {injector.spec!r}: ber does not apply to wire link "
                              f"{self.name!r} (use drop or stuck)")
-        self.driver = parse_end(spec["from"])[0]
+        parse_end(spec["from"])  # checked like every end; an edge record names its driver itself
         self._to = [parse_end(e) for e in spec["to"]]
         if injector.stuck is not None:
             self._out = [Delivery(0, node, port, injector.stuck) for node, port in self._to]
