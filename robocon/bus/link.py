@@ -83,7 +83,7 @@ def make_link(spec: dict, faults, seed: int) -> Link:
     from robocon.bus.uart import UartLink
     from robocon.bus.wire import WireLink
 
-    kinds = {"uart": UartLink, "rs485": Rs485Link, "spi": SpiLink, "wire": WireLink}
+    kinds = {cls.kind: cls for cls in (UartLink, Rs485Link, SpiLink, WireLink)}
     name = spec.get("name")
     kind = spec.get("kind")
     if kind not in kinds:
