@@ -37,6 +37,7 @@ SIDES = ("left", "right")
 GRIPPER_AHEAD_MM = 100.0  # gripper point ahead of a robot's front, assumed
 SLEEP_NEVER_S = 1e12  # pymunk's automatic sleep threshold: finite enables sleeping
 GRIP_REACH_MM = 150.0  # our gripper closes on a block this close to that point, assumed
+CARRIED_Z_MM = 150.0  # a carried block's base above the floor, for the camera; assumed
 
 
 def _wrap_deg(a_rad: float) -> float:
@@ -77,16 +78,17 @@ class World:
         self.fibre = FibreTriangle(cfg["fibre"], self.field, seed, self.dt_ns)
         b = self.robot.body
         self.fibre.step(0, 0, b.position.x, b.position.y, b.angle, [])
-        self._pending_cmd: list[tuple[int, int, str, float]] = []  # (t, seq, side/mode, value)
+        self._pending_cmd: list[tuple[int, int, str, str, float]] = []  # (t, seq, side, mode, value), sorted
         self._seq = 0
         self._samples: list = []
         self._fibre_hold: list = []
-        self.others = None
         self._pre_step = []  # callables(t0_ns, dt) run before each physics step (other robots)
-        #: block name -> [x, y, holder or None]; carried blocks ride at the holder's gripper
+        #: block name -> [x, y, holder or None]; a carried block's x, y are where it was
+        #: taken: it rides at its holder's gripper point (block_positions)
         self.blocks = {b.name: [b.center[0], b.center[1], None] for b in self.field.blocks}
-        self._block_home = {b.name: b.center for b in self.field.blocks}
-        self._block_size = {b.name: b.size for b in self.field.blocks}
+        tops = {o.name: o.height for o in self.field.obstacles}
+        #: block name -> (home point, base height there, size, colour) for the camera
+        self._block_look = {b.name: (b.center, tops.get(b.on, 0.0), b.size, b.colour) for b in self.field.blocks}
         self.block_log: list[dict] = []  # take / place events for the referee
         self.others = add_other_robots(self, cfg["others"])
         self.space.step(0.0)  # pymunk checks the new bodies' masses; a zero step moves nothing
@@ -226,11 +228,14 @@ class World:
         out.append((t1, "gyro", "gyro_ain", (self.gyro.sample(degrees(w)),)))
         out.append((t1, "nav", "encoders", (dl, sl, dr, sr)))
 
-    def carried_positions(self) -> None:
-        """Move carried blocks to their holders' gripper points (for drawing and the camera)."""
-        for st in self.blocks.values():
-            if st[2] is not None:
-                st[0], st[1] = self.gripper_point(st[2])
+    def block_positions(self) -> dict:
+        """name -> (x, y, holder or None) of every block, a carried one at its holder's gripper point."""
+        out = {}
+        for name, (x, y, holder) in self.blocks.items():
+            if holder is not None:
+                x, y = self.gripper_point(holder)
+            out[name] = (x, y, holder)
+        return out
 
     @property
     def camera(self) -> Camera:
@@ -241,22 +246,19 @@ class World:
     def render_camera(self, t_ns: int):
         """The webcam's BGR frame (240, 320, 3) of the world as it is now, at time t_ns
         (t_ns sets the lighting and noise; the scene is the last physics step's)."""
-        self.carried_positions()
         others = [(o.body.position.x, o.body.position.y, o.body.angle, o.size[0], o.size[1], o.colour) for o in self.others.values()]
-        tops = {o.name: o.height for o in self.field.obstacles}
-        colours = {b.name: b.colour for b in self.field.blocks}
-        home = {b.name: b.on for b in self.field.blocks}
         blocks = []
-        for name, (x, y, holder) in self.blocks.items():
-            z0 = 150.0 if holder is not None else tops.get(home[name], 0.0) if self._at_home(name) else 0.0
-            blocks.append((x, y, z0, self._block_size[name], colours[name]))
+        for name, (x, y, holder) in self.block_positions().items():
+            (hx, hy), z_home, size, colour = self._block_look[name]
+            if holder is not None:
+                z0 = CARRIED_Z_MM
+            elif abs(x - hx) < 1.0 and abs(y - hy) < 1.0:
+                z0 = z_home  # still on its pillar (or the floor)
+            else:
+                z0 = 0.0  # put down: on the floor
+            blocks.append((x, y, z0, size, colour))
         b = self.robot.body
         return self.camera.render(t_ns, (b.position.x, b.position.y, b.angle), others, blocks)
-
-    def _at_home(self, name: str) -> bool:
-        st = self.blocks[name]
-        hx, hy = self._block_home[name]
-        return st[2] is None and abs(st[0] - hx) < 1.0 and abs(st[1] - hy) < 1.0
 
     # -- observation ------------------------------------------------------------
     def take_samples(self) -> list:
@@ -270,7 +272,7 @@ class World:
 
     def poses(self) -> dict:
         d = {"robot": self.true_pose()}
-        for name, o in (self.others or {}).items():
+        for name, o in self.others.items():
             b = o.body
             d[name] = (b.position.x, b.position.y, _wrap_deg(b.angle))
         return d
