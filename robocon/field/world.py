@@ -18,7 +18,7 @@ box's speed loop), ``set_motor_duty`` a PWM duty -1..1 (thesis 5.3); either take
 effect at the first physics step starting at or after ``t_ns`` - dt/2.
 """
 
-from math import atan2, cos, degrees, pi, sin
+from math import atan2, cos, degrees, pi, radians, sin
 
 import pymunk
 
@@ -236,6 +236,18 @@ class World:
                 x, y = self.gripper_point(holder)
             out[name] = (x, y, holder)
         return out
+
+    def pose(self, poses: dict, blocks: dict) -> None:
+        """Put robots and blocks where given, with no physics step: to render the camera
+        of a logged state (sim/outputs.py). ``poses``: name -> (x, y, heading_deg) of a
+        rotation centre; ``blocks``: name -> (x, y, holder or None)."""
+        for name, (x, y, hdg) in poses.items():
+            body = self.robot.body if name == "robot" else self.others[name].body
+            # pymunk rotates about the centre of gravity: the angle first, then the position
+            body.angle = radians(hdg)
+            body.position = (x, y)
+        for name, (x, y, holder) in blocks.items():
+            self.blocks[name][:] = [x, y, holder]
 
     @property
     def camera(self) -> Camera:

@@ -127,6 +127,19 @@ def test_a_mistyped_camera_key_fails_when_the_world_is_built():
         World(config={"others": {}, "camera": {"hfov": 60.0}}, seed=0)
 
 
+def test_a_world_posed_at_another_worlds_state_shows_that_state():
+    a = World(seed=0)
+    a.set_motor_command("left", 0, 1200.0)
+    a.set_motor_command("right", 0, 600.0)  # turning: the heading changes, the centre of gravity is off the pose
+    a.step_to(1500 * MS)
+    b = World(seed=0)  # as sim/outputs.py renders a logged state: posed, never stepped
+    b.pose(a.poses(), a.block_positions())
+    assert abs(a.true_pose()[2] - 90.0) > 5.0
+    for name, p in a.poses().items():
+        assert np.allclose(b.poses()[name], p, rtol=0.0, atol=1e-6), name
+    assert np.array_equal(b.render_camera(a.time_ns), a.render_camera(a.time_ns))
+
+
 def _axes(w):
     from robocon.field.camera import camera_axes
 
