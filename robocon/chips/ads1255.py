@@ -36,6 +36,7 @@ reset 0x400000 (gain 1) are assumed (the part's own are factory-trimmed).
 from collections import deque
 
 from robocon.chips.core import FirmwareFault
+from robocon.chips.spi_shift import reverse_bits
 from robocon.units import US, S
 
 FCLKIN_HZ = 7_680_000
@@ -182,7 +183,7 @@ class Ads1255:
     def _load_data(self, t_cmd: int) -> None:
         d = self.data
         if self.regs[STATUS] & STATUS_ORDER:
-            d = int(format(d, "024b")[::-1], 2)
+            d = reverse_bits(d, 24)
         self._out = deque((d >> 16, d >> 8 & 0xFF, d & 0xFF))
         self._out_at = t_cmd + self.t6_ns
         self._data_left = 3

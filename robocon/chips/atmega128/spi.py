@@ -14,15 +14,11 @@ STALE is the master's view; the AVR shift register has no FIFO to pop). The SS
 pin's mode-fault in master mode is not modelled (the mechanism board is a slave).
 """
 
-from robocon.units import S
+from robocon.chips.spi_shift import reverse_bits, spi_frame_ns
 
 SPIE, SPE, DORD, MSTR, CPOL, CPHA = 0x80, 0x40, 0x20, 0x10, 0x08, 0x04
 SPIF, WCOL, SPI2X = 0x80, 0x40, 0x01
 _DIVS = (4, 16, 64, 128)
-
-
-def _reverse8(v: int) -> int:
-    return int(format(v, "08b")[::-1], 2)
 
 
 class AvrSpi:
@@ -114,16 +110,12 @@ class AvrSpi:
             return
         div = _DIVS[self.spcr & 3] // (2 if self.spsr & SPI2X else 1)
         hz = self.f_cpu / div
-        mosi = _reverse8(v) if self.spcr & DORD else v
+        mosi = reverse_bits(v, 8) if self.spcr & DORD else v
         miso = self.endpoint.transfer(mosi, 8, self._mode(), hz) if self.endpoint else 0
         if self.spcr & DORD:
-            miso = _reverse8(miso)
+            miso = reverse_bits(miso, 8)
         self.busy = True
-        self.mcu.at(
-            self.mcu.now + (8 * div * S + self.f_cpu // 2) // self.f_cpu,
-            self._done,
-            miso,
-        )
+        self.mcu.at(self.mcu.now + spi_frame_ns(8, div, self.f_cpu), self._done, miso)
 
     def _done(self, miso) -> None:
         self.busy = False
@@ -134,7 +126,7 @@ class AvrSpi:
         if (self.spcr & (SPE | MSTR)) != SPE:
             return
         mosi = payload[1]
-        self.rx = _reverse8(mosi) if self.spcr & DORD else mosi
+        self.rx = reverse_bits(mosi, 8) if self.spcr & DORD else mosi
         self._set_spif()
 
     def registers(self) -> dict:

@@ -20,15 +20,11 @@ is not modelled (the robot's SPI0 is a master on both boards that use it).
 
 from robocon.chips.core import FirmwareFault
 from robocon.chips.lpc213x.pinsel import SSEL0
-from robocon.units import S
+from robocon.chips.spi_shift import reverse_bits, spi_frame_ns
 
 CPHA, CPOL, MSTR, LSBF, SPIE = 0x08, 0x10, 0x20, 0x40, 0x80
 BIT_ENABLE = 0x04
 ABRT, MODF, ROVR, WCOL, SPIF = 0x08, 0x10, 0x20, 0x40, 0x80
-
-
-def _reverse(v: int, bits: int) -> int:
-    return int(format(v, f"0{bits}b")[::-1], 2)
 
 
 class Spi0:
@@ -104,7 +100,7 @@ class Spi0:
             self._frame_ns = None  # a fault, but only if the firmware starts a frame so
             return
         self._hz = self.pclk / div
-        self._frame_ns = (self._bits * div * S + self.pclk // 2) // self.pclk
+        self._frame_ns = spi_frame_ns(self._bits, div, self.pclk)
 
     def _r_spsr(self):
         v = self.spsr
@@ -140,10 +136,10 @@ class Spi0:
         mosi = v & ((1 << bits) - 1)
         lsbf = self.spcr & LSBF
         if lsbf:
-            mosi = _reverse(mosi, bits)
+            mosi = reverse_bits(mosi, bits)
         miso = self.endpoint.transfer(mosi, bits, self._mode, self._hz) if self.endpoint else 0
         if lsbf:
-            miso = _reverse(miso, bits)
+            miso = reverse_bits(miso, bits)
         self.busy = True
         mcu = self.mcu
         mcu.at(mcu.now + frame_ns, self._done, miso)

@@ -25,7 +25,7 @@ from collections import deque
 
 from robocon.bus.records import STALE
 from robocon.chips.rx_timeout import RxTimeout
-from robocon.units import S
+from robocon.chips.spi_shift import spi_frame_ns
 
 FIFO_DEPTH = 8
 HALF = FIFO_DEPTH // 2
@@ -91,7 +91,7 @@ class Ssp:
         self.mode = (1 if cr0 & CR0_CPHA else 0) | (2 if cr0 & CR0_CPOL else 0)
         div = max(self.cpsr, 2) * ((cr0 >> 8) + 1)
         self.hz = self.pclk / div
-        self.frame_ns = (self.bits * div * S + self.pclk // 2) // self.pclk
+        self.frame_ns = spi_frame_ns(self.bits, div, self.pclk)
         if self.cr1 & CR1_MS:
             cfg = (self.bits, self.mode)
             if cfg != self._cfg:
