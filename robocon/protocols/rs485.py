@@ -41,11 +41,10 @@ def speed_from_payload(payload: bytes) -> int:
 class Parser:
     """Byte-at-a-time receiver state machine, as the C on each node runs it."""
 
-    __slots__ = ("_buf", "_need")
+    __slots__ = ("_buf",)
 
     def __init__(self):
         self._buf = bytearray()
-        self._need = 0
 
     def feed(self, value: int) -> tuple[int, int, bytes] | None:
         """Feed one byte; return (addr, cmd, payload) when a valid message completes."""
@@ -55,9 +54,7 @@ class Parser:
                 buf.append(value)
             return None
         buf.append(value)
-        if len(buf) == 4:
-            self._need = 5 + value
-        if len(buf) < 4 or len(buf) < self._need:
+        if len(buf) < 4 or len(buf) < 5 + buf[3]:  # sync, addr, cmd, len, payload, sum
             return None
         body = bytes(buf[1:-1])
         ok = sum(body) & 0xFF == buf[-1]
