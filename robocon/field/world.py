@@ -96,14 +96,19 @@ class World:
         self._camera = None  # built on the first frame (the texture costs ~50 ms)
 
     # -- commands ---------------------------------------------------------------
-    def _command(self, side: str, t_ns: int, mode: str, value: float) -> None:
-        if side not in SIDES:
-            raise ValueError(f"side must be 'left' or 'right', got {side!r}")
+    def _queue(self, t_ns: int, side: str, mode: str, value: float, what: str) -> None:
+        """Queue a set-point for the first physics step it falls in (see _step); ``seq``
+        keeps commands for the same time in the order they came."""
         if t_ns < self.time_ns:
-            raise ValueError(f"command at {t_ns} ns is before the world time {self.time_ns} ns")
+            raise ValueError(f"{what} at {t_ns} ns is before the world time {self.time_ns} ns")
         self._seq += 1
         self._pending_cmd.append((t_ns, self._seq, side, mode, float(value)))
         self._pending_cmd.sort()
+
+    def _command(self, side: str, t_ns: int, mode: str, value: float) -> None:
+        if side not in SIDES:
+            raise ValueError(f"side must be 'left' or 'right', got {side!r}")
+        self._queue(t_ns, side, mode, value, "command")
 
     def set_motor_command(self, side: str, t_ns: int, value: float) -> None:
         """Speed set-point of one motor box: wheel rim speed in mm/s, from t_ns on."""
@@ -116,11 +121,7 @@ class World:
     def set_gripper(self, t_ns: int, closed: bool) -> None:
         """Our robot's gripper (mechanism board): closing at t_ns grips the nearest
         free block within ``GRIP_REACH_MM`` of the gripper point; opening puts it down."""
-        if t_ns < self.time_ns:
-            raise ValueError(f"gripper command at {t_ns} ns is before the world time {self.time_ns} ns")
-        self._seq += 1
-        self._pending_cmd.append((t_ns, self._seq, "robot", "grip", 1.0 if closed else 0.0))
-        self._pending_cmd.sort()
+        self._queue(t_ns, "robot", "grip", 1.0 if closed else 0.0, "gripper command")
 
     def gripper_point(self, name: str) -> tuple[float, float]:
         if name == "robot":
