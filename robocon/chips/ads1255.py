@@ -75,6 +75,7 @@ DATA_RATES = {
     0x03: 2.5,
 }
 FULL_SCALE = 0x7FFFFF
+FSC_UNITY = 0x400000  # FSC for gain 1
 
 
 class Ads1255:
@@ -137,15 +138,23 @@ class Ads1255:
         pga = 1 << min(self.regs[ADCON] & 0x07, 6)
         return (self.volts - self.ainn) / (2 * VREF / pga) * FULL_SCALE
 
+    def _reg24(self, low: int) -> int:
+        """The 24-bit value of registers low..low+2 (OFC0-2, FSC0-2), low byte first."""
+        regs = self.regs
+        return regs[low + 2] << 16 | regs[low + 1] << 8 | regs[low]
+
+    def _set_reg24(self, low: int, v: int) -> None:
+        self.regs[low : low + 3] = (v & 0xFF, v >> 8 & 0xFF, v >> 16 & 0xFF)
+
+    def _ofc(self) -> int:
+        """OFC as the signed 24-bit offset it is."""
+        ofc = self._reg24(OFC0)
+        return ofc - (1 << 24) if ofc & 0x800000 else ofc
+
     def _convert(self, cal) -> None:
         if cal is not None:
             self._calibrate(cal)
-        regs = self.regs
-        ofc = regs[OFC2] << 16 | regs[OFC1] << 8 | regs[OFC0]
-        if ofc & 0x800000:
-            ofc -= 1 << 24
-        fsc = regs[FSC2] << 16 | regs[FSC1] << 8 | regs[FSC0]
-        code = round((self._raw() - ofc) * fsc / 0x400000)
+        code = round((self._raw() - self._ofc()) * self._reg24(FSC0) / FSC_UNITY)
         code = max(-FULL_SCALE - 1, min(FULL_SCALE, code))
         self.data = code & 0xFFFFFF
         if not self.drdy:
@@ -159,26 +168,16 @@ class Ads1255:
         )
 
     def _calibrate(self, cmd: int) -> None:
-        regs = self.regs
         if cmd in (SELFCAL, SELFOCAL):
-            regs[OFC0] = regs[OFC1] = regs[OFC2] = 0
+            self._set_reg24(OFC0, 0)
         if cmd in (SELFCAL, SELFGCAL):
-            regs[FSC0], regs[FSC1], regs[FSC2] = 0x00, 0x00, 0x40
+            self._set_reg24(FSC0, FSC_UNITY)
         if cmd == SYSOCAL:
-            ofc = round(self._raw()) & 0xFFFFFF
-            regs[OFC0], regs[OFC1], regs[OFC2] = ofc & 0xFF, ofc >> 8 & 0xFF, ofc >> 16
+            self._set_reg24(OFC0, round(self._raw()) & 0xFFFFFF)
         if cmd == SYSGCAL:
-            ofc = regs[OFC2] << 16 | regs[OFC1] << 8 | regs[OFC0]
-            if ofc & 0x800000:
-                ofc -= 1 << 24
-            span = self._raw() - ofc
+            span = self._raw() - self._ofc()
             if span > 0:
-                fsc = min(round(0x400000 * FULL_SCALE / span), 0xFFFFFF)
-                regs[FSC0], regs[FSC1], regs[FSC2] = (
-                    fsc & 0xFF,
-                    fsc >> 8 & 0xFF,
-                    fsc >> 16,
-                )
+                self._set_reg24(FSC0, min(round(FSC_UNITY * FULL_SCALE / span), 0xFFFFFF))
 
     def _load_data(self, t_cmd: int) -> None:
         d = self.data
