@@ -102,11 +102,9 @@ def _bounds(outline):
 class Camera:
     def __init__(self, field, params: dict, seed: int):
         self.p = p = params
-        self.field = field
         self.K = intrinsics(p)
         self.size = (p["width"], p["height"])
-        tex, cv = render_top_down(field, p["texture_px_per_mm"], background=SKY)
-        self.texture = tex
+        self.texture, _ = render_top_down(field, p["texture_px_per_mm"], background=SKY)
         s = p["texture_px_per_mm"]
         self._tex2world = np.array([[1 / s, 0.0, field.x_min], [0.0, -1 / s, field.y_max], [0.0, 0.0, 1.0]])
         rng = component_rng(seed, "camera")

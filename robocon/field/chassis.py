@@ -55,9 +55,8 @@ class DriveWheel:
 class Chassis:
     """Rigid body + two driven wheels. ``apply_wheel_forces(dt)`` once before each space.step."""
 
-    def __init__(self, space: pymunk.Space, params: dict, box_params: dict, dt: float, pose: tuple, name: str = "robot"):
+    def __init__(self, space: pymunk.Space, params: dict, box_params: dict, dt: float, pose: tuple):
         p = params
-        self.name = name
         m = p["mass_kg"]
         L, W = p["length_mm"], p["width_mm"]
         front = p["front_mm"]
@@ -136,15 +135,3 @@ class Chassis:
             fy_tot -= k * vy
         cp.set_force(h, (fx_tot, fy_tot))
         cp.set_torque(h, torque)
-
-    def point_velocity_along_heading(self, ox: float, oy: float) -> float:
-        """Ground speed (mm/s) along the heading of the body point (ox, oy) in body frame."""
-        b = self.body
-        a = b.angle
-        ux, uy = cos(a), sin(a)
-        vx, vy = b.velocity
-        w = b.angular_velocity
-        # pymunk's body velocity is that of the centre of gravity
-        ox -= self._cg
-        rx, ry = ox * ux - oy * uy, ox * uy + oy * ux
-        return (vx - w * ry) * ux + (vy + w * rx) * uy

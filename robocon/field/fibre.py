@@ -38,13 +38,12 @@ def triangle_positions(side: float, centroid: tuple[float, float]) -> list[tuple
 class LineSet:
     """Distance to the nearest white line of the field along x and y."""
 
-    __slots__ = ("xs0", "xs1", "nx", "ys0", "ys1", "ny", "sp", "x_min", "x_max", "y_min", "y_max")
+    __slots__ = ("xs0", "nx", "ys0", "ny", "sp")
 
     def __init__(self, field):
         self.sp = field.line_spacing
         self.xs0, self.nx = field.x_lines[0], len(field.x_lines)
         self.ys0, self.ny = field.y_lines[0], len(field.y_lines)
-        self.x_min, self.x_max, self.y_min, self.y_max = field.x_min, field.x_max, field.y_min, field.y_max
 
     def distance(self, x: float, y: float) -> float:
         """Distance from (x, y) to the centre line of the nearest white line."""

@@ -60,10 +60,6 @@ class Gyro941:
         self._n = NormalBlock(rng)
         self._n2 = NormalBlock(component_rng(seed, name + ".adc"))
 
-    @property
-    def bias_dps(self) -> float:
-        return self._bias
-
     def sample(self, rate_dps: float) -> float:
         """Advance one step with the true yaw rate; return volts at the ADS1255 input."""
         n = self._n.next

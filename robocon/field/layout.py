@@ -37,13 +37,6 @@ class Obstacle:
         w, h = self.size
         return cx - w / 2, cy - h / 2, cx + w / 2, cy + h / 2
 
-    def contains(self, x: float, y: float, margin: float = 0.0) -> bool:
-        cx, cy = self.center
-        if self.shape == "circle":
-            return (x - cx) ** 2 + (y - cy) ** 2 <= (self.radius + margin) ** 2
-        w, h = self.size
-        return abs(x - cx) <= w / 2 + margin and abs(y - cy) <= h / 2 + margin
-
 
 @dataclass(frozen=True)
 class Block:
@@ -104,22 +97,6 @@ class Field:
     robots: dict[str, tuple[float, float, float]]
     x_lines: list[float] = dc_field(default_factory=list)  # x of each line parallel to y
     y_lines: list[float] = dc_field(default_factory=list)  # y of each line parallel to x
-
-    def obstacle(self, name: str) -> Obstacle:
-        for o in self.obstacles:
-            if o.name == name:
-                return o
-        raise KeyError(name)
-
-    def zone(self, name: str) -> Zone:
-        for z in self.zones:
-            if z.name == name:
-                return z
-        raise KeyError(name)
-
-    def half(self, y: float) -> str:
-        """'own' (y < 0) or 'rival' (y > 0): Appendix D compares signs of y."""
-        return "own" if y < 0 else "rival"
 
 
 def _lines(lo: float, hi: float, offset: float, spacing: float, margin: float) -> list[float]:

@@ -14,6 +14,8 @@ limited by the box's current limit ``f_max`` (the acceleration limit). A blocked
 wheel (v = 0) therefore gets exactly ``f_max``: the box keeps pushing, the wheel stays.
 """
 
+from math import exp
+
 #: Defaults, all assumed (the thesis gives only 24 V and the 3 m/s top speed of
 #: Table 4.4); see docs/FIELD.md "Motor boxes".
 MOTOR_BOX_DEFAULTS = {
@@ -28,9 +30,9 @@ MOTOR_BOX_DEFAULTS = {
 
 
 class MotorBox:
-    """One box. ``force(v_rim, dt)`` advances it a physics step and returns the rim force."""
+    """One box. ``force(v_rim)`` advances it a physics step and returns the rim force."""
 
-    __slots__ = ("mode", "setpoint", "_integ", "_f", "_u_max", "_k_u", "_k_v", "_f_max", "_a_e", "_kp", "_ki_dt", "_dt")
+    __slots__ = ("mode", "setpoint", "_integ", "_f", "_u_max", "_k_u", "_k_v", "_f_max", "_a_e", "_kp", "_ki_dt")
 
     def __init__(self, params: dict, dt: float):
         p = params
@@ -43,12 +45,9 @@ class MotorBox:
         self._k_v = p["f_stall_n"] / p["v_noload_mm_s"]
         self._f_max = p["f_max_n"]
         # exact first-order lag over one step
-        from math import exp
-
         self._a_e = 1.0 - exp(-dt / p["tau_e_s"])
         self._kp = p["kp_v_per_mm_s"]
         self._ki_dt = p["kp_v_per_mm_s"] * dt / p["ti_s"]
-        self._dt = dt
 
     def command_speed(self, mm_s: float) -> None:
         if self.mode != "speed":

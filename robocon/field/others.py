@@ -73,7 +73,6 @@ class OtherRobot:
         self.m = m
         self._moment = self.body.moment
         self._wake_ns = 0  # a sleeping body (at rest, brakes on) sleeps until this step
-        self.taken: list[str] = []
 
     def _advance(self, t: float) -> None:
         self.i += 1

@@ -44,7 +44,6 @@ class TopDownVideo:
             raise OSError(f"cannot open a video writer for {self.path}")
         self.outlines = outlines or {}
         self.colours = dict(ROBOT_COLOURS, **(colours or {}))
-        self.frames = 0
 
     def _trail(self, name: str, point, colour) -> None:
         last = self._last.get(name)
@@ -96,7 +95,6 @@ class TopDownVideo:
             cv2.putText(img, line, (x0, y + 20), cv2.FONT_HERSHEY_SIMPLEX, 0.5, (255, 255, 255), 1, cv2.LINE_AA)
             y += 22
         self.writer.write(np.ascontiguousarray(img[: self.size[1], : self.size[0]]))
-        self.frames += 1
 
     def close(self) -> None:
         self.writer.release()

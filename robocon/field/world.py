@@ -65,7 +65,7 @@ class World:
         self.space.sleep_time_threshold = SLEEP_NEVER_S
         add_static_geometry(self.space, self.field)
         start = cfg["start"] if cfg["start"] is not None else self.field.robots["robot"]
-        self.robot = Chassis(self.space, cfg["chassis"], cfg["motor_box"], self.dt, tuple(start), "robot")
+        self.robot = Chassis(self.space, cfg["chassis"], cfg["motor_box"], self.dt, tuple(start))
         enc = cfg["encoders"]
         half = (enc["track_mm"] + enc["track_error_mm"]) / 2.0
         self._mw_geom = []  # (offset_y, cos toe, sin toe) per measuring wheel, left then right
