@@ -202,7 +202,7 @@ class Ads1255:
         out = self._out
         if out:
             byte = out.popleft()
-            old = self._last_out.popleft() if self._last_out else 0
+            old = self._last_out.popleft()  # holds three bytes: one leaves as one enters
             miso = byte if self.mcu.now >= self._out_at else old
             self._last_out.append(miso)
             if self._data_left:
