@@ -21,7 +21,11 @@ PORTS = ("COM1",)
 
 
 class _Pic:
-    """Holds the UART's request line; the polled program never takes it."""
+    """Holds the UART's request line; the polled program never takes it.
+
+    It is not the core's interrupt controller (``mcu.vic`` stays None and nothing
+    raises ``irq_pending``), so it has no ``dispatch``.
+    """
 
     __slots__ = ("line",)
 
@@ -33,9 +37,6 @@ class _Pic:
 
     def clear_line(self, bit: int) -> None:
         self.line &= ~bit
-
-    def dispatch(self):
-        return None
 
 
 class EeePc:
