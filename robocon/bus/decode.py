@@ -22,17 +22,14 @@ from robocon.protocols import gyro_frame, nav_frame, rs485, vision
 
 def line_activity(rec: Record) -> bool:
     """True for a record of what a node drove on the line (not a cfg, load or link annotation)."""
-    if rec.flags & (CFG | LOAD):
-        return False
-    return not rec.flags & NOTE
+    return not rec.flags & (CFG | LOAD | NOTE)
 
 
 class FrameDecoder:
     """Feed records in time order; ``feed`` returns the frames each one completes."""
 
     def __init__(self):
-        self._rs485: dict[tuple[str, str], rs485.Parser] = {}
-        self._vision: dict[tuple[str, str], vision.Parser] = {}
+        self._parsers: dict[tuple[int, str, str], object] = {}  # (kind, link, src) -> its parser
         self._mosi: dict[tuple[str, str], list[int]] = {}
         self._miso: dict[tuple[str, str], list[int]] = {}
 
@@ -40,18 +37,14 @@ class FrameDecoder:
         if not line_activity(rec):
             return []
         kind = rec.kind
-        if kind == RS485:
-            parser = self._rs485.get((rec.link, rec.src))
+        serial = _SERIAL.get(kind)
+        if serial is not None:
+            key = (kind, rec.link, rec.src)
+            parser = self._parsers.get(key)
             if parser is None:
-                parser = self._rs485[(rec.link, rec.src)] = rs485.Parser()
-            msg = parser.feed(rec.payload[0] & 0xFF)
-            return [rs485_message(*msg)] if msg else []
-        if kind == UART:
-            parser = self._vision.get((rec.link, rec.src))
-            if parser is None:
-                parser = self._vision[(rec.link, rec.src)] = vision.Parser()
-            packet = parser.feed(rec.payload[0] & 0xFF)
-            return [vision_packet(*packet)] if packet else []
+                parser = self._parsers[key] = serial[0]()
+            frame = parser.feed(rec.payload[0] & 0xFF)
+            return [serial[1](*frame)] if frame else []
         if kind == SPI:
             mosi, miso, slave, _bits, _mode = rec.payload
             out = []
@@ -122,6 +115,11 @@ def vision_packet(ptype: int, payload: bytes) -> dict:
         out["state"] = payload[0]
         out["frames"] = int.from_bytes(payload[1:3], "big")
     return out
+
+
+#: The serial kinds: the parser a receiving node's C runs on the characters, and the
+#: function that names what it returns.
+_SERIAL = {RS485: (rs485.Parser, rs485_message), UART: (vision.Parser, vision_packet)}
 
 
 def describe(frame: dict) -> str:
