@@ -76,7 +76,6 @@ class Usart:
         ic.set_ack(vectors[2], self._ack_txc)
         self._reformat()
         mcu.add_port(self.port, self._rx)
-        self._update_irq()
 
     def _reformat(self) -> None:
         div = 8 if self.ucsra & U2X else 16
