@@ -111,9 +111,7 @@ def vision_packet(ptype: int, payload: bytes) -> dict:
         out["lines"] = result["lines"]
         out["obstacles"] = [list(o) for o in result["obstacles"]]
     elif ptype == vision.TYPE_STATUS and len(payload) >= 3:
-        # the inverse of vision.status_payload: state u8, frames processed u16 big-endian
-        out["state"] = payload[0]
-        out["frames"] = int.from_bytes(payload[1:3], "big")
+        out["state"], out["frames"] = vision.parse_status(payload)
     return out
 
 

@@ -49,6 +49,11 @@ def status_payload(state: int, frames: int) -> bytes:
     return bytes((state,)) + (frames & 0xFFFF).to_bytes(2, "big")
 
 
+def parse_status(payload: bytes) -> tuple[int, int]:
+    """(state, frames processed) of a STATUS payload: the inverse of ``status_payload``."""
+    return payload[0], int.from_bytes(payload[1:3], "big")
+
+
 class Parser:
     """Byte-at-a-time receiver: returns (type, payload) when a packet completes."""
 
