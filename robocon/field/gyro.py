@@ -41,12 +41,11 @@ def volts_to_ads1255_code(volts: float, vref: float = 5.0) -> int:
 
 
 class Gyro941:
-    __slots__ = ("_scale", "_range", "_a", "_y", "_bias", "_walk", "_noise", "_adc_noise", "_off", "_gain", "_n", "_n2")
+    __slots__ = ("_v_per_dps", "_range", "_a", "_y", "_bias", "_walk", "_noise", "_adc_noise", "_off", "_vmax", "_n", "_n2")
 
     def __init__(self, params: dict, dt: float, seed: int, name: str = "gyro"):
         p = params
         rng = component_rng(seed, name)
-        self._scale = p["scale_v_per_dps"]
         self._range = p["range_dps"]
         self._a = 1.0 - exp(-2.0 * pi * p["bandwidth_hz"] * dt)
         self._y = 0.0
@@ -56,7 +55,9 @@ class Gyro941:
         self._noise = p["arw_dps_per_rt_s"] / sqrt(dt)
         self._adc_noise = p["adc_noise_v"]
         self._off = p["shift_offset_v"]
-        self._gain = p["shift_gain"]
+        # volts at the ADC per deg/s: the op-amp gain times the gyro scale factor
+        self._v_per_dps = p["shift_gain"] * p["scale_v_per_dps"]
+        self._vmax = p["vref_v"]  # the ADS1255 input range is 0..Vref
         self._n = NormalBlock(rng)
         self._n2 = NormalBlock(component_rng(seed, name + ".adc"))
 
@@ -72,5 +73,6 @@ class Gyro941:
             y = lim
         elif y < -lim:
             y = -lim
-        v = self._off + self._gain * self._scale * y + self._adc_noise * self._n2.next()
-        return 0.0 if v < 0.0 else 5.0 if v > 5.0 else v
+        v = self._off + self._v_per_dps * y + self._adc_noise * self._n2.next()
+        vmax = self._vmax
+        return 0.0 if v < 0.0 else vmax if v > vmax else v
