@@ -51,18 +51,19 @@ class Referee:
                 continue
             side = self.side_of(world, e["robot"])
             pts = 0
+            zone = None  # the side's basket zone a block is put down in
             if e["event"] == "take" and e["block"] not in self._scored:
                 self._scored.add(e["block"])
                 pts = self._points[e["block"]]
             elif e["event"] == "place":
                 x, y = e["at"]
-                if any(z.kind == "basket" and z.owner == side and z.contains(x, y) for z in self.field.zones):
+                zone = next((z.name for z in self.field.zones if z.kind == "basket" and z.owner == side and z.contains(x, y)), None)
+                if zone is not None:
                     pts = self.config["place_points"]
-                    e = dict(e, zone=next(z.name for z in self.field.zones if z.kind == "basket" and z.owner == side and z.contains(x, y)))
             self._score[side] += pts
             ev = {"t_ns": e["t_ns"], "event": e["event"], "side": side, "robot": e["robot"], "block": e["block"], "points": pts}
-            if "zone" in e:
-                ev["zone"] = e["zone"]
+            if zone is not None:
+                ev["zone"] = zone
             self._events.append(ev)
         if not self._ended and t_ns >= self.end_ns:
             self._ended = True
