@@ -26,6 +26,14 @@ def _wo(name):
     return read
 
 
+def stored(obj, attr: str, mask: int) -> tuple:
+    """The (read, write) pair of a register that only holds what is written.
+
+    ``mask`` keeps the bits the part implements; the value lives in ``obj.attr``.
+    """
+    return (lambda: getattr(obj, attr), lambda v: setattr(obj, attr, v & mask))
+
+
 def build_register_file(chip_name: str, tables: list[dict]) -> object:
     """Return an object whose attributes are the registers of all ``tables``."""
     namespace: dict[str, object] = {"__slots__": ()}

@@ -10,6 +10,7 @@ only while the pin is inactive, so the request holds as long as the level does.
 
 from robocon.chips.lpc213x import vic
 from robocon.chips.lpc213x.pinsel import EINT_PINS
+from robocon.chips.registers import stored
 
 _CHANNEL_BITS = (1 << vic.EINT0, 1 << vic.EINT1, 1 << vic.EINT2, 1 << vic.EINT3)
 
@@ -90,7 +91,7 @@ class ExtInt:
     def registers(self) -> dict:
         return {
             "EXTINT": (lambda: self.flags, self._w_extint),
-            "EXTWAKE": (lambda: self.wake, lambda v: setattr(self, "wake", v & 0x0F)),
+            "EXTWAKE": stored(self, "wake", 0x0F),
             "EXTMODE": (lambda: self.mode, self._w_mode),
             "EXTPOLAR": (lambda: self.polar, self._w_polar),
         }

@@ -7,6 +7,8 @@ settings take effect at a valid feed (0xAA then 0x55) as on the part, and PLOCK
 is reported at once (the lock time is not modelled).
 """
 
+from robocon.chips.registers import stored
+
 PLLE, PLLC = 0x01, 0x02
 PLOCK = 0x400
 
@@ -46,19 +48,13 @@ class SystemControl:
         return (self._cfg & 0x7F) | (self._con & 3) << 8 | lock
 
     def registers(self) -> dict:
-        def store(name, mask):
-            return (
-                lambda: getattr(self, name),
-                lambda v: setattr(self, name, v & mask),
-            )
-
         return {
-            "PLLCON": store("pllcon", 0x03),
-            "PLLCFG": store("pllcfg", 0x7F),
+            "PLLCON": stored(self, "pllcon", 0x03),
+            "PLLCFG": stored(self, "pllcfg", 0x7F),
             "PLLSTAT": (self._stat, None),
             "PLLFEED": (None, self._feed),
-            "VPBDIV": store("vpbdiv", 0x03),
-            "MAMCR": store("mamcr", 0x03),
-            "MAMTIM": store("mamtim", 0x07),
-            "SCS": store("scs", 0x03),
+            "VPBDIV": stored(self, "vpbdiv", 0x03),
+            "MAMCR": stored(self, "mamcr", 0x03),
+            "MAMTIM": stored(self, "mamtim", 0x07),
+            "SCS": stored(self, "scs", 0x03),
         }

@@ -17,6 +17,7 @@ robot, so the TC then stands still. External match bits (TnEMR) change as EMC
 says but drive no pin; capture registers read 0.
 """
 
+from robocon.chips.registers import stored
 from robocon.units import S
 
 _WRAP = 1 << 32
@@ -277,9 +278,9 @@ class Timer(MatchCounter):
             f"{p}PR": (lambda: self.pr, self.write_pr),
             f"{p}PC": (lambda: self.counts()[1], self.write_pc),
             f"{p}MCR": (lambda: self.mcr, self.write_mcr),
-            f"{p}EMR": (lambda: self.emr, lambda v: setattr(self, "emr", v & 0xFFF)),
+            f"{p}EMR": stored(self, "emr", 0xFFF),
             f"{p}CTCR": (lambda: self.ctcr, self._w_ctcr),
-            f"{p}CCR": (lambda: self.ccr, lambda v: setattr(self, "ccr", v & 0xFFF)),
+            f"{p}CCR": stored(self, "ccr", 0xFFF),
         }
         for i in range(4):
             table[f"{p}MR{i}"] = (

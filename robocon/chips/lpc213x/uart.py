@@ -31,6 +31,7 @@ Break control (LCR bit 6) and the modem interrupt are not modelled.
 from collections import deque
 
 from robocon.bus.serial_line import LSR_BI, LSR_FE, LSR_PE, frame_time_ns, stop_bits
+from robocon.chips.registers import stored
 from robocon.chips.rx_timeout import RxTimeout
 from robocon.units import S
 
@@ -325,7 +326,7 @@ class Uart:
             f"{p}FCR": iir,
             f"{p}LCR": (lambda: self.lcr, self._w_lcr),
             f"{p}LSR": (self._r_lsr, None),
-            f"{p}SCR": (lambda: self.scr, lambda v: setattr(self, "scr", v & 0xFF)),
+            f"{p}SCR": stored(self, "scr", 0xFF),
         }
         return table
 
@@ -333,6 +334,6 @@ class Uart:
         """UART1's (and a PC UART's) MCR/MSR: stored, no modem lines wired."""
         p = self.prefix
         return {
-            f"{p}MCR": (lambda: self.mcr, lambda v: setattr(self, "mcr", v & 0xFF)),
+            f"{p}MCR": stored(self, "mcr", 0xFF),
             f"{p}MSR": (lambda: 0, None),
         }
