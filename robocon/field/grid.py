@@ -25,7 +25,8 @@ def _overlaps(o, x0, y0, x1, y1, grow) -> bool:
 def build_grid(field) -> np.ndarray:
     b = field.border
     g = np.zeros((field.cells_y + 2 * b, field.cells_x + 2 * b), dtype=np.uint8)
-    g[:b, :] = g[-b:, :] = g[:, :b] = g[:, -b:] = 1 if b else 0
+    if b:  # (with b = 0, g[-b:] would be the whole grid)
+        g[:b, :] = g[-b:, :] = g[:, :b] = g[:, -b:] = 1
     c = field.cell
     for iy in range(1, field.cells_y + 1):
         y0 = field.y_min + (iy - 1) * c
