@@ -12,6 +12,7 @@ from pathlib import Path
 import cv2
 import numpy as np
 
+from robocon.field.camera import CAMERA_DEFAULTS
 from robocon.field.draw import BLOCK_BGR, render_top_down
 from robocon.units import S
 
@@ -19,8 +20,8 @@ ROBOT_COLOURS = {"robot": (0, 0, 255)}
 ESTIMATE_BGR = (255, 255, 0)
 OTHER_BGR = (255, 200, 0)
 DEFAULT_OUTLINE_MM = (300.0, 300.0, 600.0)
-PANEL_W_PX = 332  # the camera's 320 px and a margin
-CAMERA_SIZE = (320, 240)
+PANEL_W_PX = CAMERA_DEFAULTS["width"] + 12  # the camera frame and a margin
+PANEL_H_PX = CAMERA_DEFAULTS["height"] + 200  # the camera frame and the lines of text under it
 
 
 class TopDownVideo:
@@ -33,7 +34,7 @@ class TopDownVideo:
         field_img, self.cv = render_top_down(field, px_per_mm)
         h, w = field_img.shape[:2]
         self.field_w = w
-        canvas = np.zeros((max(h, CAMERA_SIZE[1] + 200), w + PANEL_W_PX, 3), np.uint8)
+        canvas = np.zeros((max(h, PANEL_H_PX), w + PANEL_W_PX, 3), np.uint8)
         canvas[:h, :w] = field_img
         ch, cw = canvas.shape[:2]
         self.size = (cw - cw % 2, ch - ch % 2)
