@@ -54,6 +54,7 @@ from robocon.bus.uart import (
     decode_generic,
     receive,
     same_rate,
+    sent_exactly,
     stuck_low_break,
     tx_char,
     waveform,
@@ -260,13 +261,7 @@ class Rs485Link(Link):
             for n in self._order:
                 if fell & n.bit and n.char_at(de_t[i]) is not None:
                     flags |= TRUNCATED
-        clean = False
-        for c in self._chars:
-            if abs(c[0] - tf) < 0.5:
-                clean = not flags and lsr == 0 and c[4] == value and c[6] == lcr and same_rate(c[5], baud, lcr)
-                break
-            if c[0] > tf:
-                break
+        clean = not flags and sent_exactly(self._chars, tf, value, lsr, baud, lcr)
         receive(self, RS485, rx, tf, end, value, lsr, baud, lcr, clean, flags)
 
     def _prune(self, horizon: int) -> None:

@@ -89,6 +89,17 @@ def same_rate(tx_baud: int, rx_baud: int | None, lcr: int) -> bool:
     return tx_baud == rx_baud or (rx_baud is not None and samples_align(tx_baud, rx_baud, lcr))
 
 
+def sent_exactly(chars, tf: float, value: int, lsr: int, baud: int, lcr: int) -> bool:
+    """Is the character a receiver decoded from ``tf`` exactly one of the sent ``chars``
+    (by start time)? Another baud whose samples align is no error."""
+    for c in chars:
+        if abs(c[0] - tf) < 0.5:
+            return lsr == 0 and c[4] == value and c[6] == lcr and same_rate(c[5], baud, lcr)
+        if c[0] > tf:
+            break
+    return False
+
+
 def tx_char(t0: int, value: int, baud: int, lcr: int) -> tuple:
     """A sent character for the slow path: (t0, t_end, bit_ns, bits, value, baud, lcr)."""
     bits = frame_bits(value, lcr)
@@ -274,9 +285,5 @@ class UartLink(Link):
         rx.forget_cfgs_before(rx.idle_from)
 
     def _on_char(self, rx, tf, end, value, lsr, baud, lcr):
-        clean = False
-        for c in rx.chars:
-            if abs(c[0] - tf) < 0.5:
-                clean = lsr == 0 and c[4] == value and c[6] == lcr and same_rate(c[5], baud, lcr)
-                break
+        clean = sent_exactly(rx.chars, tf, value, lsr, baud, lcr)
         receive(self, UART, rx, tf, end, value, lsr, baud, lcr, clean)
