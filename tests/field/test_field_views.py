@@ -84,7 +84,6 @@ def test_camera_projects_grid_crossings_where_the_pinhole_model_puts_them():
     # independent pinhole: camera 250 mm ahead, 450 mm up, tilted 35 deg down, hfov 50 deg
     fx = 160 / tan(radians(25))
     cx, cy, h, tilt = 3750.0, -3500.0 + 250.0, 450.0, radians(35)
-    hits = 0
     for X, Y in ((3750.0, -2750.0), (3750.0, -2250.0), (4250.0, -2250.0), (3250.0, -2250.0)):
         fwd, right = Y - cy, X - cx  # heading +y: forward is +y, right is +x
         zc = fwd * cos(tilt) + h * sin(tilt)
@@ -94,8 +93,7 @@ def test_camera_projects_grid_crossings_where_the_pinhole_model_puts_them():
         assert np.allclose(w.camera.project([(X, Y, 0.0)], *_axes(w))[0], (u, v), atol=1e-6)
         px = img[int(round(v)), int(round(u))]
         assert px.min() > 200, (X, Y, u, v, px)  # a white line crossing
-        hits += 1
-    assert hits == 4
+    assert np.isnan(w.camera.project([(3750.0, -4000.0, 0.0)], *_axes(w))).all()  # behind the camera: no pixel
     assert img[200, 40].max() < 160  # floor between lines is not white
 
 

@@ -1,5 +1,7 @@
 """Collisions and stalls: the chassis skids and stops, never passes through."""
 
+from math import radians, sin
+
 from robocon.field.world import World
 from robocon.units import MS, S
 
@@ -16,7 +18,7 @@ def test_pillar_hit_at_3_m_s_skids_and_does_not_pass_through():
         w.take_samples()
         x, y, h = w.true_pose()
         # the chassis front (350 mm ahead) never gets into the strip (y > -125)
-        front_y = y + 350.0 * abs(__import__("math").sin(h * 3.14159265 / 180))
+        front_y = y + 350.0 * abs(sin(radians(h)))
         min_gap = min(min_gap, -125.0 - front_y)
         slipped |= w.robot.left.slipping or w.robot.right.slipping
     x, y, h = w.true_pose()
