@@ -90,7 +90,8 @@ def test_reading_before_t6_returns_previous_output():
     results = {}
     mcu.start(_firmware(r, results, early=True))
     mcu.run_until(10 * MS)
-    assert results["code"] != round(1.25 / 5.0 * 0x7FFFFF)
+    # the output register still holds what it held before RDATA: nothing since RESET
+    assert results["code"] == 0
 
 
 def test_pga_and_clipping():
