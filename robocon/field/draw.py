@@ -33,6 +33,11 @@ class Canvas:
     def px(self, x: float, y: float) -> tuple[int, int]:
         return (int(round((x - self.f.x_min) * self.s)) + self.m, int(round((self.f.y_max - y) * self.s)) + self.m)
 
+    def rect(self, img, x0: float, y0: float, x1: float, y1: float, colour, thickness: int = -1) -> None:
+        """Draw the field rectangle [x0, x1] x [y0, y1] (filled unless ``thickness`` > 0);
+        its top-left pixel is (x0, y1): image rows go down as y goes down."""
+        cv2.rectangle(img, self.px(x0, y1), self.px(x1, y0), colour, thickness)
+
     def pts(self, xy) -> np.ndarray:
         a = np.asarray(xy, dtype=np.float64).reshape(-1, 2)
         u = (a[:, 0] - self.f.x_min) * self.s + self.m
@@ -44,24 +49,22 @@ def render_top_down(field, px_per_mm: float, margin_px: int = 0, background=(30,
     cv = Canvas(field, px_per_mm, margin_px)
     img = np.empty((cv.h, cv.w, 3), np.uint8)
     img[:] = background
-    cv2.rectangle(img, cv.px(field.x_min, field.y_max), cv.px(field.x_max, field.y_min), field.floor_colour, -1)
+    cv.rect(img, field.x_min, field.y_min, field.x_max, field.y_max, field.floor_colour)
     for z in field.zones:
         if z.kind != "passage":
-            x0, y0, x1, y1 = z.rect
-            cv2.rectangle(img, cv.px(x0, y1), cv.px(x1, y0), z.colour, -1)
+            cv.rect(img, *z.rect, z.colour)
     hw = field.line_width / 2
     for x in field.x_lines:
-        cv2.rectangle(img, cv.px(x - hw, field.y_max), cv.px(x + hw, field.y_min), field.line_colour, -1)
+        cv.rect(img, x - hw, field.y_min, x + hw, field.y_max, field.line_colour)
     for y in field.y_lines:
-        cv2.rectangle(img, cv.px(field.x_min, y + hw), cv.px(field.x_max, y - hw), field.line_colour, -1)
+        cv.rect(img, field.x_min, y - hw, field.x_max, y + hw, field.line_colour)
     for o in field.obstacles:
         if o.shape == "circle":
             cv2.circle(img, cv.px(*o.center), max(1, int(round(o.radius * px_per_mm))), o.colour, -1, cv2.LINE_AA)
         else:
-            x0, y0, x1, y1 = o.bounds()
-            cv2.rectangle(img, cv.px(x0, y1), cv.px(x1, y0), o.colour, -1)
+            cv.rect(img, *o.bounds(), o.colour)
     t = max(1, int(round(field.fence_thickness * px_per_mm)))
-    cv2.rectangle(img, cv.px(field.x_min, field.y_max), cv.px(field.x_max, field.y_min), field.fence_colour, t)
+    cv.rect(img, field.x_min, field.y_min, field.x_max, field.y_max, field.fence_colour, t)
     return img, cv
 
 
@@ -74,7 +77,7 @@ def _base(field, px_per_mm: float):
         for ix in range(1, field.cells_x + 1):
             if g[iy - 1 + field.border, ix - 1 + field.border]:
                 x0, y0 = field.x_min + (ix - 1) * c, field.y_min + (iy - 1) * c
-                cv2.rectangle(overlay, cv.px(x0, y0 + c), cv.px(x0 + c, y0), (0, 0, 90), -1)
+                cv.rect(overlay, x0, y0, x0 + c, y0 + c, (0, 0, 90))
     cv2.addWeighted(overlay, 0.45, img, 0.55, 0, img)
     for i in range(field.cells_x + 1):
         x = field.x_min + i * c
@@ -84,14 +87,14 @@ def _base(field, px_per_mm: float):
         cv2.line(img, cv.px(field.x_min, y), cv.px(field.x_max, y), (90, 90, 90), 1)
     for p in field.places:
         x0, y0, x1, y1 = p.rect
-        cv2.rectangle(img, cv.px(x0, y1), cv.px(x1, y0), (0, 140, 255), 2)
+        cv.rect(img, x0, y0, x1, y1, (0, 140, 255), 2)
         u, v = cv.px((x0 + x1) / 2, (y0 + y1) / 2)
         cv2.putText(img, str(p.number), (u - 8, v + 8), cv2.FONT_HERSHEY_SIMPLEX, 0.8, (0, 100, 255), 2, cv2.LINE_AA)
     for b in field.blocks:
         half = b.size / 2
         cx, cy = b.center
-        cv2.rectangle(img, cv.px(cx - half, cy + half), cv.px(cx + half, cy - half), BLOCK_BGR[b.colour], -1)
-        cv2.rectangle(img, cv.px(cx - half, cy + half), cv.px(cx + half, cy - half), (0, 0, 0), 1)
+        cv.rect(img, cx - half, cy - half, cx + half, cy + half, BLOCK_BGR[b.colour])
+        cv.rect(img, cx - half, cy - half, cx + half, cy + half, (0, 0, 0), 1)
         cv2.putText(img, str(b.points), cv.px(cx + half + 20, cy - half), cv2.FONT_HERSHEY_SIMPLEX, 0.4, (0, 0, 0), 1, cv2.LINE_AA)
     for z in field.zones:
         x0, y0, x1, y1 = z.rect
