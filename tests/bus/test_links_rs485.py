@@ -13,6 +13,7 @@ from robocon.bus.records import (
 )
 from robocon.bus.serial_line import LCR_8N1, LSR_FE, frame_time_ns
 from robocon.units import MS
+from tests.bus.linkrun import run_quanta
 
 SPEC = {
     "name": "rs485",
@@ -46,12 +47,7 @@ def tx(lnk, t, node, value):
 
 
 def run(lnk, quanta=5):
-    out, notes = [], []
-    for q in range(1, quanta + 1):
-        o, n = lnk.flush(q * MS)
-        out += o
-        notes += n
-    return out, notes
+    return run_quanta(lnk, quanta)
 
 
 def heard(out):

@@ -6,6 +6,7 @@ from robocon.bus.records import CFG, FRAMING, PARITY, UART, Record
 from robocon.bus.serial_line import LCR_8N1, LSR_FE, LSR_PE, frame_time_ns
 from robocon.bus.uart import UartLink
 from robocon.units import MS
+from tests.bus.linkrun import run_quanta
 
 SPEC = {"name": "vision", "kind": "uart", "ends": ["main:UART0", "vision:COM1"]}
 LCR_8E1 = 0x1B  # 8 data bits, even parity, 1 stop
@@ -27,12 +28,7 @@ def send(lnk, data, t0=10_000, node="main", baud=115200, lcr=LCR_8N1, quanta=20)
     step = frame_time_ns(baud, lcr)
     for i, v in enumerate(data):
         lnk.feed(tx(t0 + i * step, node, v, baud, lcr))
-    out, notes = [], []
-    for q in range(1, quanta + 1):
-        o, n = lnk.flush(q * MS)
-        out += o
-        notes += n
-    return out, notes
+    return run_quanta(lnk, quanta)
 
 
 def test_byte_time_and_stop_bit_sample_at_115200():
