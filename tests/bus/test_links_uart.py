@@ -5,7 +5,7 @@ from robocon.bus.link import make_link
 from robocon.bus.records import CFG, FRAMING, PARITY, UART, Record
 from robocon.bus.serial_line import LCR_8N1, LSR_FE, LSR_PE, frame_time_ns
 from robocon.bus.uart import UartLink
-from robocon.units import MS
+from robocon.units import MS, US
 from tests.bus.linkrun import run_quanta
 
 SPEC = {"name": "vision", "kind": "uart", "ends": ["main:UART0", "vision:COM1"]}
@@ -141,11 +141,23 @@ def test_slow_path_returns_to_fast_when_receiver_reconfigures():
 
 
 def test_uart_is_deterministic():
-    def run():
-        lnk = UartLink(SPEC, FaultInjector("vision", None, 5))
+    """A link is a function of its records alone (what makes replay exact): neither the
+    seed of a link without faults nor the quantum the hub flushes it at changes its output."""
+    step = frame_time_ns(115200, LCR_8N1)
+    recs = [tx(10_000 + i * step, "main", v) for i, v in enumerate(range(0, 250, 7))]
+
+    def run(seed=5, quantum=MS):
+        lnk = UartLink(SPEC, FaultInjector("vision", None, seed))
         lnk.feed(cfg(0, "vision", 9600))
-        return send(lnk, bytes(range(0, 250, 7)))
-    assert run() == run()
+        return run_quanta(lnk, 20 * MS // quantum, recs, quantum)
+
+    first = run()
+    assert first == run()
+    # a 9600 receiver of 115200 characters: the slow path, with deliveries and annotations
+    assert first[0] and first[1]
+    assert run(seed=6) == first
+    assert run(quantum=50 * US) == first
+    assert run(quantum=5 * MS) == first
 
 
 def test_samples_align_agrees_with_sampling_each_bit():
