@@ -34,7 +34,7 @@ BLOCK_MAGIC = b"RBBK"
 BLOCK_ZLIB = 0x01
 #: A block is flushed once its uncompressed payload reaches this size.
 BLOCK_BYTES = 64 * 1024
-#: zlib level 1: measured (docs/CAPTURE.md) about 4x smaller for ~10% more write time.
+#: zlib level 1: files 3.6x smaller for about 100 ns more a record (measured, docs/CAPTURE.md).
 ZLIB_LEVEL = 1
 
 _FILE_HEAD = struct.Struct("<5sHI")
@@ -42,7 +42,7 @@ _BLOCK_HEAD = struct.Struct("<4sBIII")
 
 _STRING_DEF = 0xFF
 _GENERIC = 0x80
-# Fixed-layout entries: common head t_ns, code, link, src, flags, then the kind's body.
+# Fixed-layout entries: common head code, t_ns, link, src, flags, then the kind's body.
 _S_UART = struct.Struct("<BqHHHHIB")  # value, baud, lcr (UART and RS485)
 _S_SPI = struct.Struct("<BqHHHHHHBB")  # mosi, miso, slave, bits, mode
 _S_WIRE = struct.Struct("<BqHHHBH")  # level, line
