@@ -21,7 +21,7 @@ from math import cos, pi, radians, sin, tan
 import cv2
 import numpy as np
 
-from robocon.field.draw import BLOCK_BGR, render_top_down
+from robocon.field.draw import BLOCK_BGR, footprint, render_top_down
 from robocon.field.rng import component_rng
 
 CAMERA_DEFAULTS = {
@@ -88,11 +88,6 @@ def _circle(cx, cy, r, n=CIRCLE_CORNERS):
     return [(cx + r * cos(2 * pi * k / n), cy + r * sin(2 * pi * k / n)) for k in range(n)]
 
 
-def _rect(cx, cy, l, w, a=0.0):
-    c, s = cos(a), sin(a)
-    return [(cx + c * dx - s * dy, cy + s * dx + c * dy) for dx, dy in ((l / 2, w / 2), (-l / 2, w / 2), (-l / 2, -w / 2), (l / 2, -w / 2))]
-
-
 def _bounds(outline):
     xs = [q[0] for q in outline]
     ys = [q[1] for q in outline]
@@ -118,7 +113,7 @@ class Camera:
         self._faces = {n: _faces(n) for n in (4, CIRCLE_CORNERS)}  # corner count -> side faces
         self._static = []  # (bounds, colour, vertices, striped) of fixed raised things
         for o in field.obstacles:
-            outline = _circle(*o.center, o.radius) if o.shape == "circle" else _rect(*o.center, *o.size)
+            outline = _circle(*o.center, o.radius) if o.shape == "circle" else footprint(*o.center, 0.0, o.size[0] / 2, o.size[0] / 2, o.size[1])
             self._static.append((o.bounds(), o.colour, _prism(outline, 0.0, o.height), False))
 
     def homography(self, R, C) -> np.ndarray:
@@ -227,10 +222,10 @@ class Camera:
         items = list(self._static)
         rh = p["robot_height_mm"]
         for x, y, a, length, width, colour in others:
-            outline = _rect(x, y, length, width, a)
+            outline = footprint(x, y, a, length / 2, length / 2, width)
             items.append((_bounds(outline), colour, _prism(outline, 0.0, rh), True))
         for x, y, z0, size, colour in blocks:
-            outline = _rect(x, y, size, size)
+            outline = footprint(x, y, 0.0, size / 2, size / 2, size)
             items.append((_bounds(outline), BLOCK_BGR[colour], _prism(outline, z0, z0 + size), False))
         cx, cy = C[0], C[1]
         todo = []

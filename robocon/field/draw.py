@@ -8,6 +8,7 @@ legend (the match's trajectory.png, sim/outputs.py).
 Image rows go down as y goes down: the rival half (y > 0) is at the top.
 """
 
+from math import cos, sin
 from pathlib import Path
 
 import cv2
@@ -18,6 +19,15 @@ from robocon.field.layout import load_field
 
 BLOCK_BGR = {"yellow": (0, 220, 255), "white": (250, 250, 250)}
 PATH_COLOURS = [(0, 0, 255), (255, 128, 0), (0, 200, 0), (200, 0, 200), (0, 200, 200), (128, 128, 255), (255, 255, 0)]
+
+
+def footprint(x: float, y: float, a: float, front: float, back: float, width: float) -> list[tuple[float, float]]:
+    """Corners of a box outline about the point (x, y) facing ``a`` rad: ``front`` mm
+    ahead of the point, ``back`` behind, ``width`` across (a robot in the video, a
+    prism's base in the camera)."""
+    c, s = cos(a), sin(a)
+    hw = width / 2
+    return [(x + c * dx - s * dy, y + s * dx + c * dy) for dx, dy in ((front, hw), (-back, hw), (-back, -hw), (front, -hw))]
 
 
 class Canvas:

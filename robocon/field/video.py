@@ -7,13 +7,14 @@ and trail, the blocks, our robot's estimated pose as a ring, and a panel on the
 right: the camera frame on top, then the time and the caller's lines of text.
 """
 
+from math import cos, radians, sin
 from pathlib import Path
 
 import cv2
 import numpy as np
 
 from robocon.field.camera import CAMERA_DEFAULTS
-from robocon.field.draw import BLOCK_BGR, render_top_down
+from robocon.field.draw import BLOCK_BGR, footprint, render_top_down
 from robocon.units import S
 
 ROBOT_COLOURS = {"robot": (0, 0, 255)}
@@ -65,12 +66,9 @@ class TopDownVideo:
         for name, (x, y, hdg) in poses.items():
             col = self.colours.get(name, OTHER_BGR)
             front, back, width = self.outlines.get(name, DEFAULT_OUTLINE_MM)
-            a = np.radians(hdg)
-            c, s = np.cos(a), np.sin(a)
-            corners = [(x + c * dx - s * dy, y + s * dx + c * dy)
-                       for dx, dy in ((front, width / 2), (-back, width / 2), (-back, -width / 2), (front, -width / 2))]
-            cv2.polylines(img, [cv.pts(corners)], True, col, 2, cv2.LINE_AA)
-            cv2.line(img, cv.px(x, y), cv.px(x + c * front, y + s * front), col, 2)
+            a = radians(hdg)
+            cv2.polylines(img, [cv.pts(footprint(x, y, a, front, back, width))], True, col, 2, cv2.LINE_AA)
+            cv2.line(img, cv.px(x, y), cv.px(x + cos(a) * front, y + sin(a) * front), col, 2)
             u, v = cv.px(x, y + max(front, back, width / 2))  # above the footprint
             u = min(max(u - 3 * len(name), 0), self.field_w - 6 * len(name))
             cv2.putText(img, name, (u, v - 4), cv2.FONT_HERSHEY_SIMPLEX, 0.35, (255, 255, 255), 1, cv2.LINE_AA)
