@@ -15,6 +15,7 @@ from robocon.bus.decode import FrameDecoder, describe
 from robocon.bus.records import (
     CFG,
     KIND_NAMES,
+    LOAD,
     RS485,
     SENSOR,
     SPI,
@@ -66,22 +67,27 @@ def _hex(value, bits: int = 8) -> str:
     return f"{value:0{max(2, (bits + 3) // 4)}x}"
 
 
+def _lcr_text(lcr) -> str:
+    """'8N1' for a line control code; a payload that is not one is shown as it is."""
+    return lcr_name(lcr) if isinstance(lcr, int) else repr(lcr)
+
+
 def record_text(rec: Record) -> str:
     t, kind, link, src, flags, p = rec
-    names = flag_names(flags)
+    said = 0  # a flag the body already states is not repeated in brackets
     if kind in (UART, RS485):
         value, baud, lcr = p
-        line_fmt = f"{baud} {lcr_name(lcr)}" if isinstance(lcr, int) else f"{baud} {lcr!r}"
+        line_fmt = f"{baud} {_lcr_text(lcr)}"
         body = f"cfg {line_fmt}" if flags & CFG else f"0x{_hex(value)} {line_fmt}"
-        names = [n for n in names if n != "cfg"]
+        said = CFG
     elif kind == SPI:
         mosi, miso, slave, bits, mode = p
-        if "cfg" in names:
+        if flags & CFG:
             body = f"cfg {bits} bit mode {mode} slave {slave}"
-            names.remove("cfg")
-        elif "load" in names:
+            said = CFG
+        elif flags & LOAD:
             body = f"load 0x{_hex(miso, bits)} slave {slave}"
-            names.remove("load")
+            said = LOAD
         else:
             body = f"mosi 0x{_hex(mosi, bits)} miso 0x{_hex(miso, bits)} slave {slave} {bits} bit mode {mode}"
     elif kind == WIRE:
@@ -93,6 +99,7 @@ def record_text(rec: Record) -> str:
         body = f"{name} {' '.join(repr(v) for v in shown)}"
     else:
         body = repr(p)
+    names = flag_names(flags & ~said)
     text = f"{fmt_seconds(t)}  {link:<12} {src:<12} {_kind_name(kind):<6} {body}"
     return text + (f"  [{','.join(names)}]" if names else "")
 
@@ -114,7 +121,7 @@ def record_json(rec: Record) -> dict:
         value, baud, lcr = p
         obj["data"] = _hex(value)
         obj["baud"] = baud
-        obj["lcr"] = lcr_name(lcr) if isinstance(lcr, int) else repr(lcr)
+        obj["lcr"] = _lcr_text(lcr)
     elif kind == SPI:
         mosi, miso, slave, bits, mode = p
         obj.update(mosi=_hex(mosi, bits), miso=_hex(miso, bits), slave=slave, bits=bits, mode=mode)
