@@ -135,6 +135,11 @@ class _Edges:
         self.seq += 1
         heappush(self.heap, (round(t_ns / TIMESCALE_NS), self.seq, name, value))
 
+    def push_rise(self, tick: int, name: str) -> None:
+        """A synthesised select going high again, at a time already in ticks."""
+        self.seq += 1
+        heappush(self.heap, (tick, self.seq, name, 1))
+
     def emit_before(self, tick: int) -> None:
         heap = self.heap
         level = self.level
@@ -160,8 +165,7 @@ class _Edges:
                     keep_selected = self.pending_rise.pop(link)  # back to back: stays low
             for key, (rise, name) in list(self.pending_rise.items()):
                 if rise < tick or kind == SPI and key == link:
-                    self.seq += 1
-                    heappush(self.heap, (rise, self.seq, name, 1))
+                    self.push_rise(rise, name)
                     del self.pending_rise[key]
             self.emit_before(tick)
             if kind == UART or kind == RS485:
@@ -176,8 +180,7 @@ class _Edges:
                     name = f"{link}_{line}" if line else link
                 self.push(t0, _flat(name), level & 1)
         for rise, name in self.pending_rise.values():
-            self.seq += 1
-            heappush(self.heap, (rise, self.seq, name, 1))
+            self.push_rise(rise, name)
         self.emit_before(1 << 62)
         self.writer.close(self.last_tick + TAIL_NS // TIMESCALE_NS)
 
