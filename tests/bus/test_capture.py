@@ -253,5 +253,7 @@ def test_explicit_flush_puts_records_on_disk(tmp_path):
     w.write_many(every_kind())
     w.flush()
     assert list(CaptureReader(path)) == every_kind()
+    flushed = os.path.getsize(path)
     w.close()
-    assert os.path.getsize(path) > 0
+    # a close right after a flush adds nothing (no empty block): the flushed file was complete
+    assert os.path.getsize(path) == flushed > 0
