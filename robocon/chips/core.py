@@ -73,9 +73,6 @@ class Mcu:
         heappush(self._queue, entry)
         return entry
 
-    def after(self, dt: int, fn, arg=None) -> list:
-        return self.at(self.now + dt, fn, arg)
-
     @staticmethod
     def cancel(entry: list | None) -> None:
         if entry is not None:

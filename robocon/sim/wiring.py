@@ -9,6 +9,8 @@ import tomllib
 from importlib import resources
 from pathlib import Path
 
+from robocon.bus.link import parse_end
+
 CHIPS = ("LPC2131", "LPC2138", "ATmega128", "EeePC")
 DEVICE_MODELS = ("motor_box",)
 LOCAL_DEVICE_MODELS = ("ADS1255", "encoder_board")
@@ -24,10 +26,11 @@ def default_path() -> Path:
 
 
 def split_end(end: str, where: str) -> tuple[str, str]:
-    node, sep, port = end.partition(":")
-    if not sep or not node or not port:
-        raise WiringError(f"{where}: {end!r} is not of the form node:port")
-    return node, port
+    """``parse_end``, with a wiring error that says where the bad end is."""
+    try:
+        return parse_end(end)
+    except ValueError:
+        raise WiringError(f"{where}: {end!r} is not of the form node:port") from None
 
 
 def load(path: str | Path | None = None) -> dict:

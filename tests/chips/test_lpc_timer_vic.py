@@ -118,7 +118,7 @@ def test_default_vector_for_non_vectored_channel():
     )
     r.VICIntEnable = 1 << 3
     r.VICSoftInt = 1 << 3
-    mcu.after(10, lambda _a: None)
+    mcu.at(mcu.now + 10, lambda _a: None)
     mcu.run_until(1 * US)
     assert hits == [10]
 
