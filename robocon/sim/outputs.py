@@ -12,20 +12,19 @@ from the capture header, every state from the world log (sim/worldlog.py).
   is the picture the camera model (field/camera.py) gives of exactly that state.
 """
 
-from math import radians
 from pathlib import Path
 
 from robocon.bus.capture import CaptureReader
 from robocon.field.draw import draw_trajectories
 from robocon.field.layout import load_field
-from robocon.field.video import TopDownVideo
+from robocon.field.video import ESTIMATE_BGR, ROBOT_COLOURS, TopDownVideo
 from robocon.sim.worldlog import ESTIMATOR_BOARD, WorldLogReader
 from robocon.units import MS, S
 
 TRAJECTORY_NAME = "trajectory.png"
 VIDEO_NAME = "match.mp4"
 FRAME_NS = 40 * MS
-TRUE_BGR, EST_BGR = (0, 0, 255), (255, 255, 0)
+TRUE_BGR, EST_BGR = ROBOT_COLOURS["robot"], ESTIMATE_BGR  # the same colours in the video and the picture
 #: other robots' path colours: none close to ours, nor to the floor, the lines, the zones and the places
 OTHER_BGR = [(200, 0, 200), (0, 0, 0), (0, 255, 255), (180, 130, 255), (20, 70, 140), (90, 90, 90)]
 
@@ -61,16 +60,6 @@ def draw_trajectory(log_path, capture_path, png_path) -> Path:
     return Path(png_path)
 
 
-def _pose_world(world, sample) -> None:
-    """Put every body and block of ``world`` where the sample says (no physics step)."""
-    for name, (x, y, hdg) in sample.poses.items():
-        body = world.robot.body if name == "robot" else world.others[name].body
-        body.position = (x, y)
-        body.angle = radians(hdg)
-    for name, (x, y, holder) in sample.blocks.items():
-        world.blocks[name][:] = [x, y, holder]
-
-
 def write_video(log_path, capture_path, video_path) -> Path:
     from robocon.field.world import World
 
@@ -100,7 +89,7 @@ def write_video(log_path, capture_path, video_path) -> Path:
                 if "points" in event:
                     score[event["side"]] += event["points"]
                 event = next(events, None)
-            _pose_world(world, sample)
+            world.pose(sample.poses, sample.blocks)
             blocks = {n: (x, y, block_colour[n]) for n, (x, y, _holder) in sample.blocks.items()}
             text = [f"score own {score['own']} : {score['rival']} rival",
                     "red: our robot, ring: its estimate"]

@@ -77,12 +77,10 @@ class WorldLogWriter:
 
     def world(self, t_ns: int, world) -> None:
         poses = world.poses()
+        state = world.block_positions()  # a carried block rides at its holder's gripper
         blocks = []
-        state = world.blocks
         for name in self._blocks:
             x, y, holder = state[name]
-            if holder is not None:  # a carried block rides at its holder's gripper
-                x, y = world.gripper_point(holder)
             blocks.append([round(x, DECIMALS), round(y, DECIMALS), holder])
         self._line({"kind": "world", "t": t_ns, "poses": [rounded(poses[n]) for n in self._robots],
                     "blocks": blocks})
