@@ -48,6 +48,7 @@ from robocon.bus.records import (
     Record,
 )
 from robocon.bus.uart import (
+    LOOK_BACK_NS,
     Receiver,
     char_breaks,
     char_level,
@@ -221,9 +222,9 @@ class Rs485Link(Link):
 
     def _decode(self, node: _Node, b: float) -> None:
         rx = node.rx
-        a = rx.idle_from
-        if a >= b:
+        if rx.idle_from >= b:
             return
+        a = rx.idle_from - LOOK_BACK_NS
         breaks = []
         for c in self._chars[self._first_live(a):]:
             if c[0] >= b:

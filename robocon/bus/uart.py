@@ -132,8 +132,16 @@ def waveform(breaks, view, a: float, b: float) -> tuple[list, list]:
     return times, levels
 
 
+#: A receiver's view of the line starts this long before the time it listens from
+#: (``idle_from``), so that a start bit beginning exactly then is a falling edge.
+LOOK_BACK_NS = 1.0
+
+
 def decode_generic(rx: Receiver, times: list, levels: list, b: float, on_char) -> bool:
     """Decode ``rx``'s characters on a waveform, from ``rx.idle_from`` on.
+
+    The waveform must begin before ``idle_from`` (``LOOK_BACK_NS``): only a change
+    between two of its segments is an edge.
 
     Calls ``on_char(rx, t_start, t_stop_sample, value, lsr, baud, lcr)`` for
     each. Returns True when no start bit is left before ``b`` (caught up), False
@@ -270,7 +278,7 @@ class UartLink(Link):
                         return char_level(c, t)
                 return 1
 
-            times, levels = waveform(breaks, view, rx.idle_from, b)
+            times, levels = waveform(breaks, view, rx.idle_from - LOOK_BACK_NS, b)
             caught_up = decode_generic(rx, times, levels, b, self._on_char)
         else:
             caught_up = False

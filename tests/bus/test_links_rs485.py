@@ -165,3 +165,19 @@ def test_long_clean_traffic_prunes_history():
     out, _ = run(lnk, quanta=200)
     assert len(out) == 4000
     assert len(lnk._chars) < 5 and len(lnk._de_t) < 3
+
+
+def test_a_cut_character_that_starts_at_a_quantum_cut_is_still_heard_from_its_start_bit():
+    # The mechanism board's reply (117 647 baud) as a match produced it: the last
+    # character starts in one quantum, is still on the wire at its end, and its
+    # driver drops DE exactly as its stop bit ends. The receivers at 115 200 must
+    # decode it from its own start bit, not from a falling edge inside it.
+    lnk = make_link(SPEC, {}, seed=3)
+    for node, baud in (("main", BAUD), ("mech", 117647), ("motor_left", BAUD)):
+        lnk.feed(Record(0, RS485, "rs485", node, CFG, (0, baud, LCR_8N1)))
+    recs = [Record(1_527_974, WIRE, "rs485", "mech", 0, (1, "de"))]
+    recs += [Record(1_867_974 + i * 85_000, RS485, "rs485", "mech", 0, (v, 117647, LCR_8N1))
+             for i, v in enumerate((0x00, 0x84))]
+    recs.append(Record(2_037_974, WIRE, "rs485", "mech", 0, (0, "de")))
+    out, _notes = run_quanta(lnk, 4, recs)
+    assert [d.payload[1] for d in out if d.node == "main"] == [0x00, 0x84]
