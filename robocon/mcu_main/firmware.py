@@ -9,7 +9,8 @@ What runs where:
   motion step (`motion.py`) and the speed commands, left and right in turns
   (5.3: "轮流改变对两个控制盒发送顺序").
 - At start: raise the "ready" line to the navigation board (4.2.1) and ask the
-  mechanism board and the vision laptop for their status.
+  mechanism board for its status; ask the vision laptop each period until it
+  answers (it may open its port after the main board's reset).
 """
 
 from robocon.chips.lpc213x import vic
@@ -25,6 +26,9 @@ CONTROL_PERIOD_S = 0.020  # 5.3
 UART_DIVISOR_115200 = 24  # 44.2368 MHz / (16 * 24) = 115200 baud
 REPLY_TIMEOUT_S = 0.012  # longer than a motor box's 8 ms command-and-acknowledge (5.3)
 NAV_FRAME_TIMEOUT_S = 0.0002  # the eight SSP frames follow the EINT edge within ~25 us
+# Timer1 runs free; each time-out is a match channel of its own, so the EINT0
+# handler's time-out cannot cut short a bus transaction the superloop is waiting on
+TIMEOUT_BUS, TIMEOUT_NAV = 0, 1
 STRAIGHT_LINE_MM = 2000.0  # the walking skeleton's drive
 
 
@@ -82,16 +86,17 @@ class MainFirmware:
         r.T0MCR = 0x02  # reset on MR0, polled flag
         r.T0TCR = 0x02
         r.T0TCR = 0x01
-        r.T1MCR = 0x04  # Timer1 stops on MR0: a one-shot time-out for replies
+        r.T1MCR = 0x00  # Timer1 free-running: its match flags are polled time-outs
         r.T1TCR = 0x02
+        r.T1TCR = 0x01
 
     # -- EINT0: the navigation frame ------------------------------------------
     def NavFrameIrq(self):
         r = self.r
-        self.StartTimeout(NAV_FRAME_TIMEOUT_S)
+        self.StartTimeout(TIMEOUT_NAV, NAV_FRAME_TIMEOUT_S)
         words = []
         while len(words) < nav_frame.WORDS:
-            yield lambda: r.SSPSR & SR_RNE or r.T1IR & 0x01
+            yield lambda: r.SSPSR & SR_RNE or r.T1IR & (1 << TIMEOUT_NAV)
             if not r.SSPSR & SR_RNE:
                 break
             words.append(r.SSPDR)
@@ -107,12 +112,11 @@ class MainFirmware:
         r.VICVectAddr = 0
 
     # -- the bus ----------------------------------------------------------------
-    def StartTimeout(self, seconds: float):
+    def StartTimeout(self, channel: int, seconds: float):
+        """Arm Timer1 match ``channel`` to flag ``seconds`` from now (T1IR bit ``channel``)."""
         r = self.r
-        r.T1TCR = 0x02
-        r.T1IR = 0x01
-        r.T1MR0 = _ticks(seconds)
-        r.T1TCR = 0x01
+        setattr(r, f"T1MR{channel}", (r.T1TC + _ticks(seconds)) & 0xFFFFFFFF)
+        r.T1IR = 1 << channel
 
     def UartWrite(self, n: int, data: bytes):
         """Polled transmit on UARTn: wait for THRE before each character."""
@@ -134,9 +138,9 @@ class MainFirmware:
         """Send a command and wait for the addressed node's reply; None on time-out."""
         r = self.r
         yield from self.Rs485Send(rs485.encode(addr, cmd, payload))
-        self.StartTimeout(REPLY_TIMEOUT_S)
+        self.StartTimeout(TIMEOUT_BUS, REPLY_TIMEOUT_S)
         while True:
-            yield lambda: r.U1LSR & LSR_DR or r.T1IR & 0x01
+            yield lambda: r.U1LSR & LSR_DR or r.T1IR & (1 << TIMEOUT_BUS)
             if not r.U1LSR & LSR_DR:
                 self.timeouts += 1
                 return None
@@ -175,12 +179,13 @@ class MainFirmware:
         self.InitNavIrq()
         self.InitTimers()
         r.IO0SET = MAIN_READY
-        yield from self.UartWrite(0, vision.encode(vision.TYPE_STATUS_QUERY))
         self.mech_status = yield from self.Rs485Transact(rs485.ADDR_MECH, rs485.CMD_STATUS)
         while True:
             yield lambda: r.T0IR & 0x01
             r.T0IR = 0x01
             self.PollVision()
+            if self.vision_status is None:
+                yield from self.UartWrite(0, vision.encode(vision.TYPE_STATUS_QUERY))
             left, right = self.motion.step(CONTROL_PERIOD_S)
             yield from self.SendMotorSpeeds(left, right)
 
