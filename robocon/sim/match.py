@@ -273,6 +273,7 @@ def run_match(cfg: MatchConfig, progress=None) -> dict:
     recorder = _Recorder(match, log, referee, period)
     fault = None
     estimated = None
+    reports = {}
     try:
         match.start()
         start_pose = match.world.true_pose()
@@ -284,7 +285,10 @@ def run_match(cfg: MatchConfig, progress=None) -> dict:
         except BoardFault as exc:
             fault = exc
         wall_end = time.perf_counter()
-        estimated = _estimated_pose(match) if fault is None else None
+        if fault is None:
+            reports = {node.name: node.report() for node in match.boards}
+            pose = reports.get(worldlog.ESTIMATOR_BOARD, {}).get("pose")
+            estimated = tuple(pose) if pose else None
     finally:
         board = worldlog.ESTIMATOR_BOARD
         recorder.finish({board: estimated} if estimated is not None and board in match.traced else {})
@@ -292,6 +296,8 @@ def run_match(cfg: MatchConfig, progress=None) -> dict:
     made = {"capture": CAPTURE_NAME, "world_log": worldlog.WORLDLOG_NAME}
     walls = (wall_start, wall_loop, wall_end)
     summary = _summary(cfg, match, referee, start_pose, estimated, walls, capture_path, made)
+    # each firmware's variables of interest (its report()), as JSON values: what the file holds
+    summary["boards"] = json.loads(json.dumps(reports))
     if fault is not None:
         summary["error"] = {"board": fault.board, "t_ns": fault.t_ns, "cause": fault.cause}
         if fault.log:
@@ -361,14 +367,6 @@ def _both(first, second):
         second(t)
 
     return call
-
-
-def _estimated_pose(match: Match):
-    for node in match.boards:
-        if node.name == worldlog.ESTIMATOR_BOARD:
-            pose = node.report().get("pose")
-            return tuple(pose) if pose else None
-    return None
 
 
 def _sha256(path: Path) -> str:

@@ -34,6 +34,19 @@ def test_skeleton_drives_two_metres_straight_and_stops(skeleton):
     assert abs(ex - x1) < 30 and abs(ey - y1) < 30 and abs(eh - h1) < 1.0
 
 
+def test_every_node_the_main_board_asks_answers_it(skeleton):
+    # the EINT0 handler's frame time-out and the bus time-out are separate timers,
+    # so no speed command goes unacknowledged; the vision laptop, which opens its
+    # port after the main board's reset, is asked again until it answers
+    _, s = skeleton
+    main = s["boards"]["main"]
+    assert main["timeouts"] == 0
+    assert main["replies"]["motor_left"] == main["replies"]["motor_right"] >= 170  # 3.6 s of 20 ms periods
+    assert main["mech_status"] == [s["boards"]["mech"]["state"]]
+    assert main["vision_status"] is not None and main["vision_status"][0] == s["boards"]["vision"]["state"]
+    assert main["nav_frames"] >= 700 and main["nav_errors"] == 0
+
+
 def test_summary_holds_what_the_issue_names(skeleton):
     out, s = skeleton
     for key in ("seed", "duration_s", "mode", "quantum_us", "wall_s", "startup_s", "realtime_factor",
