@@ -165,7 +165,7 @@ class MainFirmware:
         while r.U0LSR & LSR_DR:
             packet = self._vision.feed(r.U0RBR)
             if packet is not None and packet[0] == vision.TYPE_STATUS:
-                self.vision_status = tuple(packet[1])
+                self.vision_status = vision.parse_status(packet[1])  # (state, frames processed)
 
     # -- the superloop ----------------------------------------------------------
     def main(self):

@@ -43,7 +43,7 @@ def test_every_node_the_main_board_asks_answers_it(skeleton):
     assert main["timeouts"] == 0
     assert main["replies"]["motor_left"] == main["replies"]["motor_right"] >= 170  # 3.6 s of 20 ms periods
     assert main["mech_status"] == [s["boards"]["mech"]["state"]]
-    assert main["vision_status"] is not None and main["vision_status"][0] == s["boards"]["vision"]["state"]
+    assert main["vision_status"] == [s["boards"]["vision"]["state"], s["boards"]["vision"]["frames"]]
     assert main["nav_frames"] >= 700 and main["nav_errors"] == 0
 
 
