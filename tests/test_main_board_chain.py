@@ -32,14 +32,15 @@ def _scenario(tmp_path, start, line_start, end, v_max=1000.0) -> str:
 def test_the_main_board_drives_the_route_its_rom_holds_and_logs_its_distance_from_it(tmp_path):
     """A 500 mm line along x = 7500 from a start 30 mm to its right: the robot ends at the
     line's end (y = -3900, the skeleton's would be -2400), and the trace's path error starts
-    at the 30 mm offset and falls as it steers onto the line."""
+    at the 30 mm offset and falls as it steers onto the line: with k's 1719 mm look-ahead
+    (docs/TRACKING.md) by hand to 30 exp(-500 / 1719) = 22.4 mm at the end."""
     scenario = _scenario(tmp_path, (7530.0, -4400.0, 90.0), (7500.0, -4400.0), (7500.0, -3900.0))
     s = run_match(MatchConfig(duration_s=3.0, mode="inprocess", out=str(tmp_path / "out"), scenario=scenario,
                               settings=QUIET))
     assert s["boards"]["main"]["motion"] == "done"
     assert s["final_pose_true"][1] == pytest.approx(-3900.0, abs=10.0)
     errors = [v[3] for _t, v in WorldLogReader(tmp_path / "out" / "world.jsonl").trace("main") if v[3] > 0.0]
-    assert errors[0] == pytest.approx(30.0, abs=1.0) and min(errors) < 10.0
+    assert errors[0] == pytest.approx(30.0, abs=1.0) and min(errors) == pytest.approx(22.4, abs=3.0)
 
 
 @pytest.mark.parametrize("wired", [True, False])

@@ -13,7 +13,14 @@ Straight line (5.2.2). alpha the robot heading, beta the line direction,
 theta = alpha - beta (5.4) wrapped to +-180, and
 
     d = -(x - x0) sin(beta) + (y - y0) cos(beta)     (distance across the line, positive LEFT)
-    e = d + k * theta,  k = 3 mm per degree ("found by test")      (5.6)
+    e = d + k * theta,  k = 3 mm per 0.1 degree ("found by test")      (5.6)
+
+The firmware's angles are in 0.1 degree (Appendix D: ``TurnAngle(TURN_ANGLE(-900,
+robotState.CurrentAngle), 100)`` is the quarter turn before ``P2PForward``), so theta
+enters e in those units: k = 3 is 30 mm per degree, a look-ahead of 30 x 57.3 = 1719 mm
+("在 δ 时间内角度偏差引起的位置偏差": the distance an angle error carries the robot
+sideways in the time delta). Read as 3 mm per degree (172 mm) the line loop rings and
+diverges at 2 m/s behind the 20 ms period (docs/TRACKING.md, "k and its units").
 
 The thesis prints (5.5) d = (x - x0) cos(beta) - (y - y0) sin(beta), "left negative".
 For beta = 0 that is the distance along the line, not across it; for any other beta
@@ -25,10 +32,10 @@ a derivative sense" (5.6): for a robot at speed v, d' = v sin(theta), so theta m
 count positive where d grows, which with theta = alpha - beta is d positive left.
 We keep e = d + k*theta with that d (docs/TRACKING.md, docs/FIDELITY.md).
 
-Worked example: line (0, 0) -> (1000, 0), robot at (500, 100) heading 10 deg:
-d = +100 (left), theta = +10 (turned left, away), e = 100 + 3 * 10 = 130 > 0, and
-e > 0 turns the robot clockwise (left wheel faster): back towards the line. At the
-same point heading -33.3 deg, e = 0: it is already closing in as fast as k asks.
+Worked example: line (0, 0) -> (1000, 0), robot at (500, 100) heading 1 deg:
+d = +100 (left), theta = +10 (0.1 deg: turned left, away), e = 100 + 3 * 10 = 130 > 0,
+and e > 0 turns the robot clockwise (left wheel faster): back towards the line. At the
+same point heading -3.33 deg, e = 0: it is already closing in as fast as k asks.
 
 Arc (5.2.3). dR = distance to the centre - radius, dtheta = tangent heading at the
 robot's position - heading (wrapped). For a left (counter-clockwise, delta > 0) arc
@@ -46,16 +53,20 @@ from robocon.mcu_main.motor_link import SERIAL_PERIOD_S
 from robocon.mcu_main.pid import INT16_MAX, Pid
 from robocon.settings import Above, Section
 
+#: The firmware's unit of angle in tracking, per degree: 0.1 deg (Appendix D's TurnAngle(-900)).
+ANGLE_UNITS_PER_DEG = 10.0
+
 #: The firmware's calibration copy of the chassis drive track (world: field/chassis.py
 #: CHASSIS_DEFAULTS["drive_track_mm"] = 500 mm); the firmware cannot read the world's.
 DRIVE_TRACK_MM = 500.0
 
 OPTIONS = Section("", {
-    "k_theta_mm_per_deg": (3.0, "mm/deg", "5.2.2: k = 3, found by test"),
-    "line_kp_per_s": (16.0, "1/s", "ours: 5.2.2 line PID Kp, mm/s of wheel difference per mm of e"),
+    "k_theta": (3.0, "mm/(0.1 deg)", "5.2.2: k = 3, found by test, on the firmware's angles in 0.1 deg "
+                                     "(Appendix D: TurnAngle(-900) is a quarter turn): 30 mm per degree"),
+    "line_kp_per_s": (4.0, "1/s", "ours: 5.2.2 line PID Kp, mm/s of wheel difference per mm of e (docs/TRACKING.md, Gains)"),
     "line_ti_s": (0.0, "s", "ours: 5.2.2 line PID Ti, 0 = none (an integral leaves a tail of seconds)"),
     "line_td_s": (0.0, "s", "ours: 5.2.2 line PID Td (a D on e, which holds k*theta, destabilises)"),
-    "arc_kp_per_s": (16.0, "1/s", "ours: 5.2.3 arc PID Kp"),
+    "arc_kp_per_s": (4.0, "1/s", "ours: 5.2.3 arc PID Kp (docs/TRACKING.md, Gains)"),
     "arc_ti_s": (0.0, "s", "ours: 5.2.3 arc PID Ti, 0 = none"),
     "arc_td_s": (0.0, "s", "ours: 5.2.3 arc PID Td"),
     "steer_ratio": (1.0, "", "ours: PIDControl's MotorSpeed bound, |left - right| <= ratio * mean speed"),
@@ -201,8 +212,8 @@ class GoStraightLine(_Track):
         dx, dy = x - self.x0, y - self.y0
         self.along_mm = dx * cos(b) + dy * sin(b)
         d = -dx * sin(b) + dy * cos(b)  # positive left (module docstring)
-        theta = wrap180(alpha - self.beta)  # (5.4)
-        self.e = d + self.o["k_theta_mm_per_deg"] * theta  # (5.6)
+        theta = wrap180(alpha - self.beta) * ANGLE_UNITS_PER_DEG  # (5.4), in 0.1 deg
+        self.e = d + self.o["k_theta"] * theta  # (5.6)
         self.remaining_mm = self.length - self.along_mm
         self.path_error_mm = abs(d)  # distance from the planned path (before the start: the join's)
         return self.beta
@@ -243,7 +254,7 @@ class GoArc(_Track):
         phi = degrees(atan2(y - self.cy, x - self.cx))
         self.swept += self.s * wrap180(phi - self.phi)
         self.phi = phi
-        k = self.o["k_theta_mm_per_deg"]
+        k = self.o["k_theta"] * ANGLE_UNITS_PER_DEG  # mm per degree
         self.along_mm = radians(self.swept) * self.radius
         self.remaining_mm = radians(abs(self.delta) - self.swept) * self.radius
         if self.swept < 0:  # not yet at the start (a join hands over early): follow the start tangent

@@ -1,12 +1,12 @@
 """GoArc (thesis 5.2.3): e = dR + k dtheta in both turning directions, the ramped
 feed-forward difference, and a closed loop that follows the arc and stops at its end."""
 
-from math import cos, hypot, radians, sin
+from math import cos, exp, hypot, pi, radians, sin
 
 import pytest
 
 from robocon.mcu_main.motion import DRIVE_TRACK_MM, GoArc
-from tests.mcu.test_go_straight_line import STOP_WITHIN_MM, Unicycle
+from tests.mcu.test_go_straight_line import LOOK_AHEAD_MM, STOP_WITHIN_MM, Unicycle
 
 R = 1000.0
 # A left (counter-clockwise) arc: centre (0, 1000), from (0, 0) heading 0 round to (1000, 1000)
@@ -25,10 +25,10 @@ def _arc(spec, **kw):
 def test_errors_by_hand_for_a_left_arc():
     # 45 deg round (phi = -45 from the centre), 100 mm outside: (1100 cos 45, 1000 - 1100 sin 45)
     # = (777.8, 222.2); the tangent there is phi + 90 = 45. Heading 45: dR = +100, dtheta = 0,
-    # e = +100 (turn left, towards the centre); heading 55 (already turning in): dtheta = -10,
-    # e = 100 - 3 * 10 = 70; 45 of 90 deg to go: 45 pi/180 * 1000 = 785.4 mm
+    # e = +100 (turn left, towards the centre); heading 46 (already turning in): dtheta = -1 deg,
+    # -10 in the firmware's 0.1 deg, e = 100 - 3 * 10 = 70; 45 of 90 deg to go: 45 pi/180 * 1000 = 785.4 mm
     p = (1100 * cos(radians(45)), 1000 - 1100 * sin(radians(45)))
-    for heading, e in ((45, 100.0), (55, 70.0), (35, 130.0)):
+    for heading, e in ((45, 100.0), (46, 70.0), (44, 130.0)):
         arc = _arc(LEFT)
         arc.step((*p, heading))
         assert arc.e == pytest.approx(e, abs=0.01)
@@ -39,9 +39,9 @@ def test_errors_by_hand_for_a_left_arc():
 def test_errors_by_hand_for_a_right_arc():
     # mirrored: (777.8, -222.2), tangent phi - 90 = 45 - 90 = -45, 100 mm outside. Outside a right
     # arc is to the robot's left, so it must turn right: e = -dR + k dtheta = -100 (e < 0: turn right);
-    # heading -55 (turned in): dtheta = -45 - (-55) = +10, e = -100 + 30 = -70
+    # heading -46 (turned in): dtheta = -45 - (-46) = +1 deg, 10 in 0.1 deg, e = -100 + 3 * 10 = -70
     p = (1100 * cos(radians(45)), -1000 + 1100 * sin(radians(45)))
-    for heading, e in ((-45, -100.0), (-55, -70.0)):
+    for heading, e in ((-45, -100.0), (-46, -70.0)):
         arc = _arc(RIGHT)
         arc.step((*p, heading))
         assert arc.e == pytest.approx(e, abs=0.01)
@@ -73,9 +73,14 @@ def test_closed_loop_follows_the_arc_and_stops_at_its_end(spec):
     start, end, centre, delta = spec
     bot = Unicycle(0.0, -50.0 if delta > 0 else 50.0, 0.0)  # 50 mm outside the circle
     errors = bot.drive(GoArc(start, end, centre, delta, R, 0, 1000, 0, 300, 500))
-    assert errors[0] == pytest.approx(50.0)
-    assert max(errors[len(errors) // 3:]) < 15.0  # on the arc for the last two thirds
-    assert hypot(bot.x - end[0], bot.y - end[1]) < STOP_WITHIN_MM
+    assert errors[0][1] == pytest.approx(50.0)
+    # e = dR + k dtheta held near 0 makes dR decay as on a line (test_go_straight_line):
+    # 50 exp(-s / 1719 mm) by hand, 20 mm at the arc's end (1571 mm)
+    for along, e in errors:
+        if along > 300:
+            assert e == pytest.approx(50 * exp(-along / LOOK_AHEAD_MM), abs=6.0)
+    lateral = 50 * exp(-pi / 2 * R / LOOK_AHEAD_MM)
+    assert hypot(bot.x - end[0], bot.y - end[1]) < hypot(lateral, STOP_WITHIN_MM)
     assert abs(bot.h - (90 if delta > 0 else -90)) < 3.0
 
 

@@ -2,13 +2,14 @@
 directions, the speed profile and the stop worked by hand, and a closed loop with a
 tiny unicycle model (written here) that converges onto the line and stops at its end."""
 
-from math import cos, degrees, hypot, radians, sin
+from math import cos, degrees, exp, hypot, pi, radians, sin
 
 import pytest
 
 from robocon.mcu_main.motion import OPTIONS, GoStraightLine
 
-K = 3.0  # 5.2.2: "加权系数 ... 为: 3", mm per degree
+LOOK_AHEAD_MM = 3.0 * 10 * 180 / pi  # k in mm per radian: 3 mm per 0.1 deg = 1718.9 mm
+K = 3.0  # 5.2.2: "加权系数 ... 为: 3", mm per 0.1 degree (the firmware's angle unit, Appendix D)
 STOP_WITHIN_MM = 10.0  # documented in docs/TRACKING.md: a stop segment ends within 10 mm of its end
 
 
@@ -38,11 +39,12 @@ class Unicycle:
         return self.x, self.y, self.h
 
     def drive(self, segment, periods=2000):
-        """Run ``segment`` until done, then let the wheels spin down; the path errors seen."""
+        """Run ``segment`` until done, then let the wheels spin down; the (distance along the
+        segment, path error) seen each period."""
         errors = []
         for _ in range(periods):
             left, right = segment.step(self.pose(), 0.02)
-            errors.append(segment.path_error_mm)
+            errors.append((segment.along_mm, segment.path_error_mm))
             if segment.state == "done":
                 break
             self.run(left, right)
@@ -77,13 +79,15 @@ def _mirror(start, end, p):
 def test_error_sign_left_right_towards_away_in_every_direction(name):
     start, end, beta, left_point, d = LINES[name]
     right_point = _mirror(start, end, left_point)
-    cases = [  # (point, heading, e by hand: d positive left, theta = alpha - beta, e = d + 3 theta)
+    # (point, heading, e by hand: d positive left, theta = alpha - beta in 0.1 deg, e = d + 3 theta;
+    # 1 deg off is theta = 10)
+    cases = [
         (left_point, beta, d),
-        (left_point, beta + 10, d + K * 10),  # left of it and turned left: away from it
-        (left_point, beta - 10, d - K * 10),  # turned right: towards it
+        (left_point, beta + 1, d + K * 10),  # left of it and turned left: away from it
+        (left_point, beta - 1, d - K * 10),  # turned right: towards it
         (right_point, beta, -d),
-        (right_point, beta - 10, -d - K * 10),  # right of it, turned right: away
-        (right_point, beta + 10, -d + K * 10),  # towards
+        (right_point, beta - 1, -d - K * 10),  # right of it, turned right: away
+        (right_point, beta + 1, -d + K * 10),  # towards
     ]
     for point, heading, e in cases:
         line = GoStraightLine(start, end, 0, 1000, 0, 300, 500)
@@ -99,16 +103,17 @@ def test_error_sign_left_right_towards_away_in_every_direction(name):
 
 def test_first_step_wheel_speeds_by_hand():
     # line along +x, robot 100 mm left, heading 0: e = 100; the mean speed is the creep
-    # 50 mm/s (v_start 0, nothing travelled); u = Kp e = 16 * 100 = 1600, bounded by
+    # 50 mm/s (v_start 0, nothing travelled); u = Kp e = 4 * 100 = 400, bounded by
     # max(steer_min 200, 1.0 * 50) = 200: left = 50 + 100 = 150, right = 50 - 100 = -50
     assert GoStraightLine((0, 0), (1000, 0)).step((0, 100, 0)) == (150, -50)
 
 
 def test_heading_error_wraps_at_180():
-    # a line along -x (beta 180), robot on it heading -179: theta = -179 - 180 = -359 -> +1, e = 3
+    # a line along -x (beta 180), robot on it heading -179: theta = -179 - 180 = -359 -> +1 deg,
+    # 10 in 0.1 deg, e = 30
     line = GoStraightLine((1000, 0), (0, 0))
     line.step((500, 0, -179.0))
-    assert line.e == pytest.approx(3.0)
+    assert line.e == pytest.approx(30.0)
 
 
 def test_speed_profile_by_hand():
@@ -153,21 +158,27 @@ def test_turns_in_place_first_when_far_off_the_line():
 
 @pytest.mark.parametrize("name", LINES)
 def test_closed_loop_converges_onto_the_line_and_stops_at_its_end(name):
+    """Once the PID holds e = d + k theta near 0, theta = -d / L with L = k in mm per radian
+    (1719 mm), and d' = v theta makes d decay with the distance travelled, by hand
+    d(s) = d0 exp(-s / L) whatever the speed: 100 mm off is 31 mm after 2 m, 10 mm after 4 m."""
     start, _, beta, _, _ = LINES[name]
     b = radians(beta)
     end = (start[0] + 4000 * cos(b), start[1] + 4000 * sin(b))
     # start 100 mm to the right of the line's start, turned 10 deg away from it
     bot = Unicycle(start[0] + 100 * sin(b), start[1] - 100 * cos(b), beta - 10)
     errors = bot.drive(GoStraightLine(start, end, 0, 1000, 0, 300, 1000))
-    assert max(errors[: len(errors) // 4]) > 90  # it did start off the line
-    assert max(errors[len(errors) // 2:]) < 5.0  # and is on it for the second half
-    assert hypot(bot.x - end[0], bot.y - end[1]) < STOP_WITHIN_MM
+    assert max(e for _, e in errors[: len(errors) // 4]) > 90  # it did start off the line
+    for along, e in errors:
+        if along > 1000:  # the turn back towards the line is over
+            assert e == pytest.approx(100 * exp(-along / LOOK_AHEAD_MM), abs=6.0)
+    lateral = 100 * exp(-4000 / LOOK_AHEAD_MM)  # 9.8 mm
+    assert hypot(bot.x - end[0], bot.y - end[1]) < hypot(lateral, STOP_WITHIN_MM)
 
 
 def test_the_pid_runs_at_the_control_period_it_is_given():
     # formula 5.3's B = Kp T / Ti and C = Kp Td / T: with Kp 16, Ti 1 s, Td 0.01 s at the PWM
     # link's T = 5 ms, B = 0.08 and C = 32; at the serial link's 20 ms, B = 0.32 and C = 8
-    o = {**OPTIONS.defaults, "line_ti_s": 1.0, "line_td_s": 0.01}
+    o = {**OPTIONS.defaults, "line_kp_per_s": 16.0, "line_ti_s": 1.0, "line_td_s": 0.01}
     fast = GoStraightLine((0, 0), (1000, 0), options=o, period_s=0.005)
     slow = GoStraightLine((0, 0), (1000, 0), options=o)
     assert (fast.steer.b, fast.steer.c) == pytest.approx((0.08, 32.0))
