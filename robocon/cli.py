@@ -8,6 +8,7 @@ hung; the capture up to that point is kept), 130 / 143 stopped by SIGINT / SIGTE
 
 import argparse
 import functools
+import math
 import signal
 import sys
 from pathlib import Path
@@ -349,6 +350,88 @@ def _cmd_reproduce(args) -> int:
     return EXIT_OK
 
 
+def _xy_list(text: str, name: str, n: int) -> tuple:
+    parts = text.split(",")
+    try:
+        values = tuple(float(v) for v in parts)
+    except ValueError:
+        values = ()
+    if len(values) != n or not all(math.isfinite(v) for v in values):
+        form = {2: "X,Y", 3: "X,Y,DEG"}[n]
+        raise BadInput(f"{name} wants {form} (mm{', degrees' if n == 3 else ''}), got {text!r}")
+    return values
+
+
+def _add_vision(sub):
+    p = _command(sub, "vision", "run the vision program on one webcam frame",
+                 "Render the webcam's frame with the robot at a pose (and white blocks where given), run "
+                 "the vision laptop's white-block search (thesis 7.2.1) on it, and write the frame, each "
+                 "stage's image (as Fig. 7.3 and 7.5 show them), the result drawn on the frame and "
+                 "result.json (robot coordinates: x ahead of the rotation centre, y to the left, mm).",
+                 "example: robocon vision --pose 2250,-3250,0 --block 3400,-3200 --out out/vision")
+    p.add_argument("--pose", required=True, help="the robot's rotation centre and heading: X,Y,DEG (mm, degrees)")
+    p.add_argument("--block", action="append", default=[], metavar="X,Y",
+                   help="a white block on the floor at X,Y (mm; repeatable, up to the field's white blocks)")
+    p.add_argument("--seed", type=int, default=0, help="the world's seed: its as-built errors and the camera's noise")
+    p.add_argument("--time-s", type=float, default=0.0, help="the virtual time of the frame (the hall's lighting swing)")
+    p.add_argument("--out", default="out/vision", help="output folder (default out/vision)")
+    p.set_defaults(func=_cmd_vision)
+
+
+def _cmd_vision(args) -> int:
+    from robocon.sim.vision_view import ViewError, view
+
+    pose = _xy_list(args.pose, "--pose", 3)
+    blocks = [_xy_list(b, "--block", 2) for b in args.block]
+    if not math.isfinite(args.time_s) or args.time_s < 0:
+        raise BadInput(f"--time-s must be a finite time >= 0, got {args.time_s}")
+    try:
+        result = view(pose, blocks, args.seed, Path(args.out), args.time_s)
+    except ViewError as exc:
+        raise BadInput(str(exc)) from None
+    b = result["block"]
+    if b["found"]:
+        line = f"block at x {b['x_mm']:.0f} mm ahead, y {b['y_mm']:.0f} mm left"
+        if "error_mm" in b:
+            line += f" (truth {b['truth_mm'][0]:.0f}, {b['truth_mm'][1]:.0f}: {b['error_mm']:.0f} mm off)"
+    else:
+        line = "no block found"
+    print(f"vision: {line}; wrote {args.out}/result.json and {len(result['files'])} images")
+    return EXIT_OK
+
+
+def _add_calibrate(sub):
+    p = _command(sub, "calibrate-camera", "build the vision program's reference table",
+                 "Calibrate as the team did (thesis 7.2.1, Fig. 7.4): place the robot at known poses, "
+                 "render the webcam's view, find the 500 mm grid's crossings in the image and measure "
+                 "the lines' and a block's size for the run filters; write the table the vision program "
+                 "loads. Run it again whenever the camera model changes.",
+                 "examples:\n  robocon calibrate-camera            # rewrite the package's table\n"
+                 "  robocon calibrate-camera --check    # exit 1 if the package's table is stale")
+    p.add_argument("--out", help="write the table here instead of the package's robocon/vision/reference.json")
+    p.add_argument("--check", action="store_true", help="write nothing; exit 1 if the package's table differs")
+    p.set_defaults(func=_cmd_calibrate)
+
+
+def _cmd_calibrate(args) -> int:
+    import json
+
+    from robocon.sim import camera_calibration as cc
+
+    data = cc.build()
+    path = Path(args.out) if args.out else cc.table_path()
+    if args.check:
+        current = json.loads(cc.table_path().read_text()) if cc.table_path().exists() else None
+        if current != json.loads(json.dumps(data)):
+            print(f"calibrate-camera: {cc.table_path()} is stale; run robocon calibrate-camera", file=sys.stderr)
+            return 1
+        print(f"calibrate-camera: {cc.table_path()} is up to date")
+        return EXIT_OK
+    cc.write(data, path)
+    print(f"calibrate-camera: {len(data['floor'])} reference points; wrote {path}")
+    return EXIT_OK
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = _Parser(
         prog="robocon",
@@ -363,7 +446,8 @@ def build_parser() -> argparse.ArgumentParser:
 
     parser.add_argument("--version", action="version", version=f"robocon {__version__}")
     # the metavar, not the dest, names a missing command in the error: the choices
-    sub = parser.add_subparsers(dest="cmd", metavar="{match,settings,capture,replay,field,reproduce}", required=True,
+    sub = parser.add_subparsers(dest="cmd", metavar="{match,settings,capture,replay,field,reproduce,vision,calibrate-camera}",
+                                required=True,
                                 parser_class=_Parser)
     _add_match(sub)
     _add_settings(sub)
@@ -371,6 +455,8 @@ def build_parser() -> argparse.ArgumentParser:
     _add_replay(sub)
     _add_field(sub)
     _add_reproduce(sub)
+    _add_vision(sub)
+    _add_calibrate(sub)
     return parser
 
 

@@ -7,7 +7,9 @@ blocks, the other robots (with striped, "textured" sides so that Canny finds edg
 7.2.2) - are prisms projected (all vertices of a frame in one matrix product) with
 near-plane clipping and painted far to near; prisms and faces wholly outside the
 view frustum are culled before painting, which leaves the picture unchanged.
-Then the camera's faults: a fixed colour cast (an ordinary webcam distorts colour,
+Then the camera: its auto exposure (a gain that brings the frame's mean luminance to
+mid-grey, as every webcam's does; the green floor is darker than that, so white things
+come out near saturation), a fixed colour cast (an ordinary webcam distorts colour,
 3.6.2), slowly varying lighting with flicker, and sensor noise.
 
 Camera frame: x right, y down, z along the optical axis. Mount (assumed, thesis is
@@ -32,11 +34,14 @@ SECTION = Section("world.camera", {
     "hfov_deg": (50.0, "deg", "assumed: an ordinary webcam without a wide-angle lens (3.6.2: it distorts colour)"),
     "mount_x_mm": (250.0, "mm", _MOUNT + "; ahead of the rotation centre on the robot's axis"),
     "height_mm": (450.0, "mm", _MOUNT + "; lens height above the floor"),
-    "tilt_deg": (35.0, "deg", _MOUNT + "; looking forward and down"),
+    "tilt_deg": (30.0, "deg", _MOUNT + "; looking forward and down, the floor in view from 0.64 to 2.6 m ahead of the rotation centre (the block search reaches 2 m, docs/VISION.md)"),
     "texture_px_per_mm": (0.25, "px/mm", "numerical: resolution of the floor texture warped into the view"),
     "near_mm": (60.0, "mm", "numerical: near clipping plane of the prism projection"),
     "max_range_mm": (6000.0, "mm", "numerical: raised things farther than this are not drawn"),
     "colour_gain": ([0.92, 1.0, 1.10], "", "assumed: B, G, R colour cast of an ordinary webcam (3.6.2)"),
+    "exposure_target": (128.0, "grey levels", "assumed: the webcam's auto exposure sets its gain so that the frame's mean "
+                                              "luminance (before the hall's lighting swing and flicker, which it is too "
+                                              "slow to follow) is mid-grey; 0 = a fixed gain of 1"),
     "light_amp": (0.10, "", "assumed: slow brightness swing of the hall lighting, a fraction"),
     "light_period_s": (7.0, "s", "assumed: period of that swing"),
     "flicker": (0.03, "", "assumed: frame-to-frame brightness jitter, a fraction"),
@@ -47,6 +52,7 @@ CAMERA_DEFAULTS = SECTION.defaults
 SKY = (30, 30, 30)
 CIRCLE_CORNERS = 12  # a pillar is drawn as a 12-sided prism
 CULL_MARGIN_PX = 4  # frustum culling keeps what lies this close outside the frame
+MAX_EXPOSURE_GAIN = 4.0  # assumed: the most gain a webcam's auto exposure adds (a dark scene stays dark)
 PIXEL_CLAMP = 4000.0  # |pixel coordinate| limit: fillPoly's fixed-point arithmetic must not overflow
 
 
@@ -212,6 +218,15 @@ class Camera:
             uv[:, 1] = np.clip(fx * pc[:, 1] / pc[:, 2] + cy, -PIXEL_CLAMP, PIXEL_CLAMP)
         return uv
 
+    def _exposure(self, img) -> float:
+        """The auto exposure's gain for this scene: mid-grey over its mean luminance (Rec. 601
+        weights of the B, G, R means), at most MAX_EXPOSURE_GAIN; 1 with the target 0."""
+        target = self.p["exposure_target"]
+        if target <= 0:
+            return 1.0
+        b, g, r, _ = cv2.mean(img)
+        return min(MAX_EXPOSURE_GAIN, target / max(1.0, 0.114 * b + 0.587 * g + 0.299 * r))
+
     def render(self, t_ns: int, pose, others, blocks) -> np.ndarray:
         """Frame at t_ns for the robot at ``pose`` (x, y, heading_rad).
 
@@ -254,6 +269,7 @@ class Camera:
         k = t_ns // 1000
         light = 1.0 + p["light_amp"] * sin(2 * pi * (t_ns * 1e-9) / p["light_period_s"]) + self._flicker[k % 997]
         g = p["colour_gain"]
+        light *= self._exposure(img)
         # the cast as a per-channel table: the same rounding as cv2.multiply, a third of its time
         lut = np.rint(self._levels * (g[0] * light, g[1] * light, g[2] * light)).clip(0, 255).astype(np.uint8)
         img = cv2.LUT(img, lut.reshape(256, 1, 3))

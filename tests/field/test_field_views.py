@@ -100,7 +100,8 @@ def test_camera_projects_grid_crossings_where_the_pinhole_model_puts_them():
 
 
 def test_camera_paints_what_reaches_behind_it_or_out_of_frame_and_nothing_out_of_view():
-    cam_cfg = {"noise_sigma": 0.0, "light_amp": 0.0, "flicker": 0.0, "colour_gain": [1.0, 1.0, 1.0]}
+    cam_cfg = {"noise_sigma": 0.0, "light_amp": 0.0, "flicker": 0.0, "colour_gain": [1.0, 1.0, 1.0],
+               "exposure_target": 0.0}  # the painted colours themselves
 
     def frame(start, others):
         w = World(config={"start": start, "others": others, "camera": cam_cfg}, seed=0)
@@ -119,6 +120,31 @@ def test_camera_paints_what_reaches_behind_it_or_out_of_frame_and_nothing_out_of
     # one behind the camera and one far off to the side change no pixel
     assert np.array_equal(frame(at, {"rival_auto": dict(rival, start=[3750.0, -4300.0, 0.0])}), empty)
     assert np.array_equal(frame(at, {"rival_auto": dict(rival, start=[1000.0, -3000.0, 0.0])}), empty)
+
+
+def test_auto_exposure_brings_the_mean_to_mid_grey_and_off_leaves_the_paint():
+    """With no lighting swing, flicker, noise or cast, a frame's mean luminance (Rec. 601)
+    is the target wherever the robot looks (whites clipped at 255 can only bring it under).
+    A white block's front face is painted 0.8 x 250 = 200: with the target 0 it reads 200,
+    with 128 it reads 200 x 128 / (the unexposed frame's mean), the auto exposure's gain."""
+    flat = {"noise_sigma": 0.0, "light_amp": 0.0, "flicker": 0.0, "colour_gain": [1.0, 1.0, 1.0]}
+    for target in (128.0, 100.0):
+        for start in ((2250.0, -3250.0, 0.0), (7500.0, -4400.0, 90.0), (4000.0, -900.0, 180.0)):
+            w = World(config={"start": start, "others": {}, "camera": {**flat, "exposure_target": target}}, seed=0)
+            b, g, r, _ = cv2.mean(w.render_camera(0))
+            assert target - 5.0 <= 0.114 * b + 0.587 * g + 0.299 * r <= target + 0.5
+    faces = {}
+    for target in (0.0, 128.0):
+        w = World(config={"start": (2250.0, -3250.0, 0.0), "others": {}, "camera": {**flat, "exposure_target": target},
+                          "placement": {"start_sigma_mm": 0.0, "start_sigma_deg": 0.0}}, seed=0)
+        w.pose({"robot": (2250.0, -3250.0, 0.0)}, {"white_own_1": (3250.0, -3250.0, None)})
+        img = w.render_camera(0)
+        u, v = (int(round(c)) for c in w.camera.project([(3175.0, -3250.0, 40.0)], *_axes(w))[0])  # the front face
+        faces[target] = (img, int(img[v, u].min()))
+    unexposed, face = faces[0.0]
+    assert face == 200
+    b, g, r, _ = cv2.mean(unexposed)
+    assert faces[128.0][1] == min(255, round(200 * 128.0 / (0.114 * b + 0.587 * g + 0.299 * r)))
 
 
 def test_a_mistyped_camera_key_fails_when_the_world_is_built():

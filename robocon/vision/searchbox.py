@@ -1,0 +1,228 @@
+"""SearchBox: the white-block search of thesis 7.2.1 (Fig. 7.2), one function a step.
+
+    frame = cvQueryFrame(capture)              # the webcam's BGR frame (capture.py)
+    cvResize(frame, src, CV_INTER_LINEAR)      # to WIDTH x HEIGHT, for frame rate
+    cvCvtColor(src, hsv, CV_HSV2BGR)           # the trick: the BGR frame read as if HSV
+    cvCvtPixToPlane(hsv, h, s, v, 0)           # the three planes
+    thresh(s, THRESH)                          # binary: the target black
+    XErode / YErode                            # remove short black runs (noise, the lines)
+    XCombine / YCombine                        # join a target broken by short white gaps
+    XLongErode / YLongErode                    # remove black runs longer than a block
+    x_serch / y_serch                          # the widest run across, the tallest down
+    Judge()                                    # a block or not, and its image point
+    trans2real2(HEIGHT, WIDTH, 1)              # image point -> robot coordinates (calibration.py)
+
+**Polarity.** The thesis's filters "remove short (long) *black* segments" (去掉较短的黑线片断)
+and Combine "joins the broken target region": in its binary image the target is black.
+``thresh`` makes it so: a pixel of the S plane at or above THRESH (the block) becomes 0,
+everything else 255. The images are numpy uint8 arrays, 0 or 255, as IplImages were.
+
+**Perspective** ("采用了透视的思想"): each run filter's threshold is interpolated by image
+row, linearly from the FAR value at the top row to the NEAR value at the bottom row. A
+vertical run is judged at its middle row. The NEAR/FAR values are measured from the
+calibration images (``calibration.py``, docs/VISION.md): GEZI from the white lines'
+width (what the short-run filters must remove), FANGKUAI from a block's size (what the
+long-run filters must keep).
+
+A run filter over every row is a numpy job: the runs of a whole image come out of one
+``np.diff`` of the padded mask, and a set of runs is painted back with one cumulative sum.
+"""
+
+import cv2
+import numpy as np
+
+WIDTH, HEIGHT = 160, 120  # the program's working size after cvResize (ours: a quarter of the 320 x 240 webcam frame's area)
+THRESH = 200  # ours: S-plane level of the target: a white block's top face (250-255 at every lighting; its sides swing with the light, docs/VISION.md), the green floor ~45-65
+
+BLACK, WHITE = 0, 255
+
+
+# -- the steps ------------------------------------------------------------------------
+def cvResize(frame: np.ndarray) -> np.ndarray:
+    """The frame scaled to WIDTH x HEIGHT, CV_INTER_LINEAR."""
+    return cv2.resize(frame, (WIDTH, HEIGHT), interpolation=cv2.INTER_LINEAR)
+
+
+def cvCvtColor_HSV2BGR(src: np.ndarray) -> np.ndarray:
+    """The thesis's trick: the BGR image converted as though it were HSV (B read as H, G as S,
+    R as V; OpenCV's 8-bit hue is 0..180, so B above 180 wraps round the hue circle)."""
+    return cv2.cvtColor(src, cv2.COLOR_HSV2BGR)
+
+
+def cvCvtPixToPlane(hsv: np.ndarray):
+    """(h, s, v): the three planes of the converted image, in their channel order."""
+    return cv2.split(hsv)
+
+
+def thresh(s: np.ndarray, level: int = THRESH) -> np.ndarray:
+    """Binary image: BLACK (0) where s >= level (the target), WHITE (255) elsewhere."""
+    return np.where(s >= level, BLACK, WHITE).astype(np.uint8)
+
+
+def row_thresholds(near: float, far: float, height: int = HEIGHT) -> np.ndarray:
+    """The threshold of each image row: FAR at row 0 (the top, far away), NEAR at the bottom
+    (an image of one row is all bottom)."""
+    if height == 1:
+        return np.full(1, float(near))
+    return far + (near - far) * np.arange(height) / (height - 1)
+
+
+def XErode(width, height, s, NEAR_GEZI, FAR_GEZI):
+    """Remove the black runs across a row shorter than the row's threshold (横向去掉较短的黑线片断)."""
+    return _filter_runs(s, row_thresholds(NEAR_GEZI, FAR_GEZI, height), "short", axis=1)
+
+
+def YErode(width, height, s, NEAR_GEZI, FAR_GEZI):
+    """Remove the black runs down a column shorter than the threshold at their middle row."""
+    return _filter_runs(s, row_thresholds(NEAR_GEZI, FAR_GEZI, height), "short", axis=0)
+
+
+def XCombine(width, height, s, NEAR_GEZI, FAR_GEZI):
+    """Join black runs across a row separated by a white gap shorter than the threshold."""
+    return _filter_runs(s, row_thresholds(NEAR_GEZI, FAR_GEZI, height), "gap", axis=1)
+
+
+def YCombine(width, height, s, NEAR_GEZI, FAR_GEZI):
+    """Join black runs down a column separated by a white gap shorter than the threshold."""
+    return _filter_runs(s, row_thresholds(NEAR_GEZI, FAR_GEZI, height), "gap", axis=0)
+
+
+def XLongErode(width, height, s, NEAR_FANGKUAI, FAR_FANGKUAI):
+    """Remove the black runs across a row longer than a block there (横向去掉较长的黑线片断)."""
+    return _filter_runs(s, row_thresholds(NEAR_FANGKUAI, FAR_FANGKUAI, height), "long", axis=1)
+
+
+def YLongErode(width, height, s, NEAR_FANGKUAI, FAR_FANGKUAI):
+    """Remove the black runs down a column longer than a block at their middle row."""
+    return _filter_runs(s, row_thresholds(NEAR_FANGKUAI, FAR_FANGKUAI, height), "long", axis=0)
+
+
+def x_serch(s, height=HEIGHT, width=WIDTH):
+    """The widest black run across any row: (row, x_first, x_last), or None."""
+    return _widest(s, axis=1)
+
+
+def y_serch(s, height=HEIGHT, width=WIDTH):
+    """The tallest black run down any column: (column, y_first, y_last), or None."""
+    return _widest(s, axis=0)
+
+
+TARGET_PLANES = "s+v"
+MIN_HEIGHT_PX = 2  # ours: the top face of a block 2 m ahead is ~2.5 px deep, seen edge-on from 450 mm up
+
+
+def Judge(xrun, yrun, min_px: float):
+    """Is there a block, and where in the image? ``xrun``/``yrun`` from x_serch/y_serch.
+
+    A block needs the widest run at least ``min_px`` across, the tallest MIN_HEIGHT_PX
+    down, crossing each other (the widest row lies within the tallest column's extent and
+    that column within the row's), and its top in the frame (a block cut by the frame's top
+    edge has no far edge to locate). Its image point is the middle of the widest row across
+    and the top of the tallest run down: the far edge of its top face. That edge is the
+    same at every lighting; the bottom is not: the sides' S-plane level swings across
+    THRESH with the light (OpenCV's hue wraps at B = 180, docs/VISION.md), so the region
+    ends at the top face's near edge or at the front face's foot. Returns (u, v) in pixels
+    of the WIDTH x HEIGHT image, or None."""
+    if xrun is None or yrun is None:
+        return None
+    row, x0, x1 = xrun
+    col, y0, y1 = yrun
+    if x1 - x0 + 1 < min_px or y1 - y0 + 1 < MIN_HEIGHT_PX or y1 >= HEIGHT - 1:
+        return None
+    if not (y0 <= row <= y1 and x0 <= col <= x1):
+        return None
+    return (x0 + x1) / 2.0, float(y1)
+
+
+# -- the run machinery (numpy) -------------------------------------------------------
+def runs(mask: np.ndarray):
+    """Runs of True along each row of a 2-D bool array: (rows, starts, ends), ends exclusive,
+    in row order, then column order."""
+    h, w = mask.shape
+    padded = np.zeros((h, w + 2), np.int8)
+    padded[:, 1:-1] = mask
+    d = np.diff(padded, axis=1)
+    r0, c0 = np.nonzero(d == 1)
+    _, c1 = np.nonzero(d == -1)
+    return r0, c0, c1
+
+
+def paint(shape, rows, starts, ends) -> np.ndarray:
+    """A bool array of ``shape`` True on the given runs (one cumulative sum)."""
+    h, w = shape
+    delta = np.zeros((h, w + 1), np.int32)
+    np.add.at(delta, (rows, starts), 1)
+    np.add.at(delta, (rows, ends), -1)
+    return np.cumsum(delta, axis=1)[:, :w] > 0
+
+
+def _filter_runs(s: np.ndarray, thr_by_row: np.ndarray, what: str, axis: int) -> np.ndarray:
+    black = s == BLACK
+    m = black if axis == 1 else black.T  # work along rows of m
+    if what == "gap":
+        gaps = ~m
+        rows, a, b = runs(gaps)
+        inner = (a > 0) & (b < m.shape[1])  # a gap between two black runs, not at an edge
+        rows, a, b = rows[inner], a[inner], b[inner]
+        thr = thr_by_row[rows] if axis == 1 else thr_by_row[(a + b - 1) // 2]
+        keep = (b - a) < thr
+        out = m | paint(m.shape, rows[keep], a[keep], b[keep])
+    else:
+        rows, a, b = runs(m)
+        thr = thr_by_row[rows] if axis == 1 else thr_by_row[(a + b - 1) // 2]
+        length = b - a
+        keep = length >= thr if what == "short" else length <= thr
+        out = paint(m.shape, rows[keep], a[keep], b[keep])
+    if axis == 0:
+        out = out.T
+    return np.where(out, BLACK, WHITE).astype(np.uint8)
+
+
+def _widest(s: np.ndarray, axis: int):
+    m = s == BLACK
+    if axis == 0:
+        m = m.T
+    rows, a, b = runs(m)
+    if len(rows) == 0:
+        return None
+    i = int(np.argmax(b - a))  # the first of the widest
+    return int(rows[i]), int(a[i]), int(b[i]) - 1
+
+
+# -- the whole search -----------------------------------------------------------------
+def SearchBox(frame: np.ndarray, table, stages: dict | None = None):
+    """7.2.1 on one webcam frame: the block's (x_mm, y_mm) in robot coordinates, or None.
+
+    ``table`` is the reference table (calibration.ReferenceTable: the run filters'
+    thresholds and trans2real2). With a dict as ``stages``, each step's image is left in it
+    under its function's name (Fig. 7.3 and 7.5 show them), and the image point as "judge"."""
+    point = FindBlock(frame, table, stages)
+    if point is None:
+        return None
+    return table.trans2real2(point[0], point[1], 1)
+
+
+def _target_plane(s, v):
+    return np.maximum(s, v) if TARGET_PLANES == "s+v" else s
+
+
+def FindBlock(frame: np.ndarray, table, stages: dict | None = None):
+    """SearchBox up to Judge: the block's image point (u, v) in the WIDTH x HEIGHT image, or None."""
+    src = cvResize(frame)
+    hsv = cvCvtColor_HSV2BGR(src)
+    _h, s, v = cvCvtPixToPlane(hsv)
+    b = thresh(_target_plane(s, v))
+    keep = stages is not None
+    if keep:
+        stages.update(cvResize=src, cvCvtColor=hsv, s=s, thresh=b)
+    gx, gy, fk = table.gezi_x, table.gezi_y, table.fangkuai
+    for name, fn, (near, far) in (("XErode", XErode, gx), ("YErode", YErode, gy), ("XCombine", XCombine, gx),
+                                  ("YCombine", YCombine, gy), ("XLongErode", XLongErode, fk),
+                                  ("YLongErode", YLongErode, fk)):
+        b = fn(WIDTH, HEIGHT, b, near, far)
+        if keep:
+            stages[name] = b
+    point = Judge(x_serch(b), y_serch(b), table.min_px)
+    if keep:
+        stages["judge"] = point
+    return point
