@@ -330,6 +330,8 @@ def _cmd_reproduce(args) -> int:
             raise BadInput(f"--list takes no NAME (got {args.name!r})")
         for exp in experiments.EXPERIMENTS.values():
             print(f"{exp.name:12} {exp.about}")
+        for name, about in experiments.FRAME_EXPERIMENTS.items():
+            print(f"{name:12} {about}")
         return EXIT_OK
     if args.name is None:
         raise BadInput(f"reproduce: give an experiment NAME ({', '.join(experiments.names())}) or --list")
@@ -339,8 +341,11 @@ def _cmd_reproduce(args) -> int:
                           progress=not args.no_progress)
     except PlanError as exc:
         raise BadInput(str(exc)) from None
-    runs = f"{table['runs']} run{'s' if table['runs'] != 1 else ''}"
-    print(f"reproduce {table['table']}: {runs} a row, seed {table['seed']}, "
+    if args.name in experiments.FRAME_EXPERIMENTS:
+        runs = f"{table['runs']} frame{'s' if table['runs'] != 1 else ''}"
+    else:
+        runs = f"{table['runs']} run{'s' if table['runs'] != 1 else ''} a row"
+    print(f"reproduce {table['table']}: {runs}, seed {table['seed']}, "
           f"{table['wall_s']:.1f} s wall; wrote {', '.join(table['files'])}")
     if table["failed"]:
         first = table["failed"][0]

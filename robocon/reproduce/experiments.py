@@ -135,8 +135,14 @@ def _build() -> dict:
 EXPERIMENTS = _build()
 
 
+#: experiments on single rendered frames instead of matches (reproduce/vision_accuracy.py): name -> about
+FRAME_EXPERIMENTS = {
+    "vision-accuracy": "the white-block search: error against distance ahead, detection and false detection (7.2.1)",
+}
+
+
 def names() -> list[str]:
-    return list(EXPERIMENTS)
+    return [*EXPERIMENTS, *FRAME_EXPERIMENTS]
 
 
 def get(name: str) -> Experiment:

@@ -165,21 +165,41 @@ def execute(tasks: list[Task], workers: int, progress: bool = True) -> list[dict
     return results
 
 
+def _check(workers: int, seed: int) -> None:
+    if workers < 1:
+        raise PlanError(f"--workers: {workers} is less than 1")
+    if seed < 0:
+        raise PlanError(f"--seed: {seed} is negative")
+
+
+def _frame_experiment(name, runs, seed, workers, out, sets, duration_scale) -> dict:
+    """An experiment on single frames (vision-accuracy): no matches, no settings to vary."""
+    from robocon.reproduce import vision_accuracy
+
+    _check(1 if workers is None else workers, seed)
+    if sets:
+        raise PlanError(f"{name} takes no --set: it renders the default world's frames")
+    if duration_scale != 1.0:
+        raise PlanError(f"{name} takes no --duration-scale: its runs are frames, not matches")
+    if runs is not None and runs < 1:
+        raise PlanError(f"--runs: {runs} is less than 1")
+    return vision_accuracy.reproduce(runs, seed, out)
+
+
 def reproduce(name: str, runs: int | None = None, seed: int = 0, workers: int | None = None,
               out=DEFAULT_OUT, sets: dict | None = None, duration_scale: float = 1.0,
               progress: bool = True) -> dict:
     """Run the experiment ``name`` and write its report; returns the report (NAME.json's content)
     with the paths written under ``"files"`` (not in the JSON)."""
+    if name in exps.FRAME_EXPERIMENTS:
+        return _frame_experiment(name, runs, seed, workers, out, sets, duration_scale)
     try:
         exp = exps.get(name)
     except KeyError as exc:
-        raise PlanError(exc.args[0]) from None
+        raise PlanError(f"{exc.args[0][:-1]}, {', '.join(exps.FRAME_EXPERIMENTS)})") from None
     runs = exp.runs if runs is None else runs
     workers = (os.cpu_count() or 1) if workers is None else workers
-    if workers < 1:
-        raise PlanError(f"--workers: {workers} is less than 1")
-    if seed < 0:
-        raise PlanError(f"--seed: {seed} is negative")
+    _check(workers, seed)
     tasks = plan(exp, runs, seed, out, sets, duration_scale)
     _clear_runs(out, name)
     wall = time.perf_counter()

@@ -4,7 +4,7 @@
     cvResize(frame, src, CV_INTER_LINEAR)      # to WIDTH x HEIGHT, for frame rate
     cvCvtColor(src, hsv, CV_HSV2BGR)           # the trick: the BGR frame read as if HSV
     cvCvtPixToPlane(hsv, h, s, v, 0)           # the three planes
-    thresh(s, THRESH)                          # binary: the target black
+    thresh(s, THRESH)                          # binary: the target black (s and v: below)
     XErode / YErode                            # remove short black runs (noise, the lines)
     XCombine / YCombine                        # join a target broken by short white gaps
     XLongErode / YLongErode                    # remove black runs longer than a block
@@ -16,6 +16,11 @@
 and Combine "joins the broken target region": in its binary image the target is black.
 ``thresh`` makes it so: a pixel of the S plane at or above THRESH (the block) becomes 0,
 everything else 255. The images are numpy uint8 arrays, 0 or 255, as IplImages were.
+
+**The plane.** The thesis thresholds the ``s`` plane. On our webcam a white block's sides sit
+where OpenCV's 8-bit hue wraps (B = 180): ``s`` drops them with the light while ``v`` keeps
+them, so the target is the larger of the two (``TARGET_PLANES``; docs/VISION.md, "Which
+plane is thresholded", has the figures).
 
 **Perspective** ("采用了透视的思想"): each run filter's threshold is interpolated by image
 row, linearly from the FAR value at the top row to the NEAR value at the bottom row. A
@@ -108,14 +113,16 @@ def y_serch(s, height=HEIGHT, width=WIDTH):
 
 
 TARGET_PLANES = "s+v"
-MIN_HEIGHT_PX = 2  # ours: the top face of a block 2 m ahead is ~2.5 px deep, seen edge-on from 450 mm up
+MIN_HEIGHT_PX = 2  # ours: the least height of a found block, px
+MIN_ASPECT = 0.5  # ours: a block's image is at least this tall for its width (a cube's face and top: about 1 to 2)
 
 
 def Judge(xrun, yrun, min_px: float):
     """Is there a block, and where in the image? ``xrun``/``yrun`` from x_serch/y_serch.
 
     A block needs the widest run at least ``min_px`` across, the tallest MIN_HEIGHT_PX
-    down, crossing each other (the widest row lies within the tallest column's extent and
+    down and at least MIN_ASPECT of the widest (a cube's face and top; a sliver of a robot's
+    edge or a line is wide and thin), crossing each other (the widest row lies within the tallest column's extent and
     that column within the row's), and its top in the frame (a block cut by the frame's top
     edge has no far edge to locate). Its image point is the middle of the widest row across
     and the top of the tallest run down: the far edge of its top face. That edge is the
@@ -127,7 +134,8 @@ def Judge(xrun, yrun, min_px: float):
         return None
     row, x0, x1 = xrun
     col, y0, y1 = yrun
-    if x1 - x0 + 1 < min_px or y1 - y0 + 1 < MIN_HEIGHT_PX or y1 >= HEIGHT - 1:
+    width, height = x1 - x0 + 1, y1 - y0 + 1
+    if width < min_px or height < max(MIN_HEIGHT_PX, MIN_ASPECT * width) or y1 >= HEIGHT - 1:
         return None
     if not (y0 <= row <= y1 and x0 <= col <= x1):
         return None
@@ -137,23 +145,25 @@ def Judge(xrun, yrun, min_px: float):
 # -- the run machinery (numpy) -------------------------------------------------------
 def runs(mask: np.ndarray):
     """Runs of True along each row of a 2-D bool array: (rows, starts, ends), ends exclusive,
-    in row order, then column order."""
+    in row order, then column order. A row padded with False at both ends changes level an
+    even number of times, starts and ends in turn: one flat search finds them all."""
     h, w = mask.shape
-    padded = np.zeros((h, w + 2), np.int8)
+    padded = np.zeros((h, w + 2), bool)
     padded[:, 1:-1] = mask
-    d = np.diff(padded, axis=1)
-    r0, c0 = np.nonzero(d == 1)
-    _, c1 = np.nonzero(d == -1)
-    return r0, c0, c1
+    edges = np.flatnonzero(padded[:, 1:] != padded[:, :-1])  # in the (h, w + 1) array of changes
+    starts, ends = edges[0::2], edges[1::2]
+    rows = starts // (w + 1)
+    return rows, starts - rows * (w + 1), ends - rows * (w + 1)
 
 
 def paint(shape, rows, starts, ends) -> np.ndarray:
-    """A bool array of ``shape`` True on the given runs (one cumulative sum)."""
+    """A bool array of ``shape`` True on the given runs (one cumulative sum). The runs of a row
+    never touch (a run ends before the next begins), so no cell gets two marks."""
     h, w = shape
-    delta = np.zeros((h, w + 1), np.int32)
-    np.add.at(delta, (rows, starts), 1)
-    np.add.at(delta, (rows, ends), -1)
-    return np.cumsum(delta, axis=1)[:, :w] > 0
+    delta = np.zeros((h, w + 1), np.int8)
+    delta[rows, starts] = 1
+    delta[rows, ends] = -1
+    return np.cumsum(delta, axis=1, dtype=np.int8)[:, :w] > 0
 
 
 def _filter_runs(s: np.ndarray, thr_by_row: np.ndarray, what: str, axis: int) -> np.ndarray:

@@ -18,7 +18,8 @@ from robocon.sim.wiring import load as load_wiring
 from robocon.units import MS
 from tests.quick import QUICK_START
 
-NAMES = ["table-4.2", "table-4.4", "table-4.5", "table-5.1", "gyro-drift"]
+MATCH_NAMES = ["table-4.2", "table-4.4", "table-4.5", "table-5.1", "gyro-drift"]  # experiments run as matches
+NAMES = [*MATCH_NAMES, "vision-accuracy"]  # and on frames (tests/vision/test_vision_accuracy.py)
 SCALE = 0.004  # a 3-minute window becomes 0.72 s of virtual time
 #: and the set-up time before it a 0.2 s zeroing and a start at 0.3 s, not a match's 20 s and 21 s
 QUICK = dict(QUICK_START)
@@ -213,7 +214,7 @@ def _missing(exp) -> list[str]:
     return sorted(set(wanted) - set(known))
 
 
-@pytest.mark.parametrize("name", NAMES)
+@pytest.mark.parametrize("name", MATCH_NAMES)
 def test_a_setting_the_firmware_lacks_stops_everything_before_a_run(name, tmp_path):
     """Every experiment's settings exist, or the plan names a missing one and runs nothing."""
     exp = exps.get(name)
@@ -312,7 +313,7 @@ SCHEMA = {
 }
 
 
-@pytest.mark.parametrize("name", NAMES)
+@pytest.mark.parametrize("name", MATCH_NAMES)
 def test_the_json_schema(name, tmp_path, monkeypatch):
     exp = _runnable(name)
     monkeypatch.setitem(exps.EXPERIMENTS, name, exp)

@@ -1,0 +1,44 @@
+"""The vision program's host cost: SearchBox (thesis 7.2.1) on pre-rendered webcam frames, ms a
+frame (the render not counted). The issue's floor: at most 3 ms a frame on this machine.
+docs/PERFORMANCE.md ("Vision") has the figures. Run:
+
+    .venv/bin/python scripts/bench_vision.py --frames 200
+"""
+
+import argparse
+import statistics
+import time
+
+from robocon.reproduce import vision_accuracy as va
+from robocon.field.rng import component_rng
+from robocon.field.world import World
+from robocon.vision import calibration, searchbox
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--frames", type=int, default=200)
+    ap.add_argument("--repeat", type=int, default=5, help="timed passes over the frames; the median pass is quoted")
+    args = ap.parse_args()
+    world = World(config={"others": {}}, seed=0)
+    parked = va._park(world)
+    frames = []
+    for i in range(args.frames):
+        rng = component_rng(0, f"bench/{i}")
+        pose = va.POSES[i % len(va.POSES)]
+        _a, _l, (bx, by) = va._place(rng, pose)
+        world.pose({"robot": pose}, {**parked, va.BLOCK: (bx, by, None)})
+        frames.append(world.render_camera(round(rng.uniform(0, va.LIGHT_SPAN_S) * 1e9)))
+    table = calibration.load()
+    passes = []
+    for _ in range(args.repeat):
+        t0 = time.perf_counter()
+        for f in frames:
+            searchbox.SearchBox(f, table)
+        passes.append((time.perf_counter() - t0) / len(frames) * 1000.0)
+    print(f"SearchBox: median {statistics.median(passes):.2f} ms a frame over {args.repeat} passes of "
+          f"{len(frames)} frames (fastest {min(passes):.2f}, slowest {max(passes):.2f})")
+
+
+if __name__ == "__main__":
+    main()
