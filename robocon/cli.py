@@ -370,9 +370,10 @@ def _xy_list(text: str, name: str, n: int) -> tuple:
 def _add_vision(sub):
     p = _command(sub, "vision", "run the vision program on one webcam frame",
                  "Render the webcam's frame with the robot at a pose (and white blocks where given), run "
-                 "the vision laptop's white-block search (thesis 7.2.1) on it, and write the frame, each "
-                 "stage's image (as Fig. 7.3 and 7.5 show them), the result drawn on the frame and "
-                 "result.json (robot coordinates: x ahead of the rotation centre, y to the left, mm).",
+                 "the vision laptop's searches on it (the white block, 7.2.1; the obstacles, 7.2.2; the "
+                 "lines ahead, 7.2.3), and write the frame, each stage's image (as Fig. 7.3, 7.5 and 7.7 "
+                 "show them), the results drawn on the frame and result.json (robot coordinates: x ahead "
+                 "of the rotation centre, y to the left, mm).",
                  "example: robocon vision --pose 2250,-3250,0 --block 3400,-3200 --out out/vision")
     p.add_argument("--pose", required=True, help="the robot's rotation centre and heading: X,Y,DEG (mm, degrees)")
     p.add_argument("--block", action="append", default=[], metavar="X,Y",
@@ -401,7 +402,9 @@ def _cmd_vision(args) -> int:
             line += f" (truth {b['truth_mm'][0]:.0f}, {b['truth_mm'][1]:.0f}: {b['error_mm']:.0f} mm off)"
     else:
         line = "no block found"
-    print(f"vision: {line}; wrote {args.out}/result.json and {len(result['files'])} images")
+    obstacles = ", ".join(f"({o['x_mm']:.0f}, {o['y_mm']:.0f})" for o in result["obstacles"]) or "none"
+    print(f"vision: {line}; obstacles at {obstacles}; {result['lines']} lines ahead; "
+          f"wrote {args.out}/result.json and {len(result['files'])} images")
     return EXIT_OK
 
 

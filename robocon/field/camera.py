@@ -47,6 +47,9 @@ SECTION = Section("world.camera", {
     "flicker": (0.03, "", "assumed: frame-to-frame brightness jitter, a fraction"),
     "noise_sigma": (3.0, "grey levels", "assumed: sensor noise of a cheap webcam"),
     "robot_height_mm": (400.0, "mm", "assumed: height of the other robots' striped sides (7.2.2)"),
+    "robot_uprights": (24, "", "assumed: dark uprights drawn on each side of another robot (its frame, cables, "
+                               "holes: what makes it 'complex' to Canny, 7.2.2)"),
+    "robot_rails": (5, "", "assumed: dark rails drawn across each side of another robot"),
 })
 CAMERA_DEFAULTS = SECTION.defaults
 SKY = (30, 30, 30)
@@ -120,6 +123,9 @@ class Camera:
         self._levels = np.arange(256.0)[:, None]
         self._flicker = rng.normal(0.0, p["flicker"], 997).tolist()
         self._faces = {n: _faces(n) for n in (4, CIRCLE_CORNERS)}  # corner count -> side faces
+        n_up, n_rail = p["robot_uprights"], p["robot_rails"]
+        self._uprights = [k / (n_up + 1) for k in range(1, n_up + 1)]
+        self._rails = [k / (n_rail + 1) for k in range(1, n_rail + 1)]
         self._static = []  # (bounds, colour, vertices, striped) of fixed raised things
         for o in field.obstacles:
             outline = _circle(*o.center, o.radius) if o.shape == "circle" else footprint(*o.center, 0.0, o.size[0] / 2, o.size[0] / 2, o.size[1])
@@ -166,11 +172,15 @@ class Camera:
                 continue
             cv2.fillPoly(img, [face], side_col, cv2.LINE_AA)
             if striped and len(face) == 4:
-                # vertical stripes on robot sides: texture for Canny (7.2.2)
+                # a robot's side: the uprights and rails of its frame, busy to Canny (7.2.2)
                 (a0x, a0y), (a1x, a1y), (a2x, a2y), (a3x, a3y) = face.tolist()
-                for k in (0.2, 0.4, 0.6, 0.8):
+                for k in self._uprights:
                     p0 = (int(a0x + k * (a1x - a0x)), int(a0y + k * (a1y - a0y)))
                     p1 = (int(a3x + k * (a2x - a3x)), int(a3y + k * (a2y - a3y)))
+                    cv2.line(img, p0, p1, (20, 20, 20), 2)
+                for k in self._rails:
+                    p0 = (int(a0x + k * (a3x - a0x)), int(a0y + k * (a3y - a0y)))
+                    p1 = (int(a1x + k * (a2x - a1x)), int(a1y + k * (a2y - a1y)))
                     cv2.line(img, p0, p1, (20, 20, 20), 2)
         if top is not None:
             cv2.fillPoly(img, [top], top_col, cv2.LINE_AA)

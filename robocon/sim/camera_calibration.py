@@ -10,6 +10,9 @@ the 500 mm grid, heading +x); at each, the webcam's view is rendered and:
   threshold) in a window about the crossing, re-centred until it settles. A cross's arms
   balance about its centre, so the centroid finds it; the painted lines are where the
   as-built field put them, so the table carries their error as a real one would;
+- the obstacle search's edge counts (avoid.py), a row of 20 x 20 cells at a time: a quarter
+  more than the busiest cell of that row the bare field gives (the lines' edges, their
+  crossings; far rows hold more line in a cell) at three lightings and four headings;
 - the run filters' thresholds, measured from the same images: GEZI from the lines'
   widths at the nearest and farthest rows (the short-run filters must remove them),
   FANGKUAI from a block's size there (the long-run filters must keep it), a white block
@@ -25,11 +28,12 @@ that forgets to regenerate it fails.
 import json
 from pathlib import Path
 
+import cv2
 import numpy as np
 
 from robocon.field.camera import camera_axes
 from robocon.field.world import World
-from robocon.vision import calibration, searchbox
+from robocon.vision import avoid, calibration, searchbox
 
 #: where the robot stands to calibrate: on the crossing (2250, -3250) of our half, heading +x,
 #: 1.5 m of clear floor ahead (the nearest raised things, the bridge pillars at y = -2000 and
@@ -43,7 +47,10 @@ BLOCK = "white_own_1"  # the block stood on the crossings (any white block of th
 GEZI_MARGIN = 1.5  # a short-run threshold is this many times the widest line run it must remove, plus 1 px
 FANGKUAI_MARGIN = 1.5  # a long-run threshold is this many times the block's widest run it must keep
 CLEAR_OF_CROSSING_MM = 100.0  # a line's width is measured this far from any crossing
-MIN_PX_SHARE = 0.5  # Judge asks for runs of at least this share of the farthest block's size
+MIN_PX_SHARE = 0.5
+COMPLEX_MARGIN = 1.25  # a complex cell has this many times the edge pixels of the busiest bare-field cell
+LIGHT_TIMES_S = (0.0, 1.75, 5.25)
+EDGE_HEADINGS_DEG = (0.0, 15.0, 30.0, 45.0)  # the bare field's edges are measured at these headings  # the hall's light at its mean, brightest and dimmest (a 7 s swing)  # Judge asks for runs of at least this share of the farthest block's size
 
 
 def _world() -> World:
@@ -178,7 +185,14 @@ def build() -> dict:
     floor, views = [], []
     across: dict = {}
     down: dict = {}
-    for rx, ry in _placements():  # 1: the floor alone: the crossings, the lines' widths across
+    busiest = None
+    for rx, ry in _placements():  # 1: the floor alone: the crossings, the lines' widths, their edges
+        for heading in EDGE_HEADINGS_DEG:  # the grid seen square and slanted: a slanted line has more edge a cell
+            world.pose({"robot": (rx, ry, heading)}, home)
+            for t_s in LIGHT_TIMES_S:
+                gray = cv2.cvtColor(world.render_camera(round(t_s * 1e9)), cv2.COLOR_BGR2GRAY)
+                rows = avoid.edge_counts(avoid.cvCanny(gray)).max(axis=1)
+                busiest = rows if busiest is None else np.maximum(busiest, rows)
         world.pose({"robot": (rx, ry, 0.0)}, home)
         R, C = camera_axes(rx, ry, 0.0, cam)
         mask = _line_mask(world.render_camera(0))
@@ -212,6 +226,7 @@ def build() -> dict:
         "gezi_y": [round(v, 2) for v in gezi_y],
         "fangkuai": [round(FANGKUAI_MARGIN * block_near, 2), round(FANGKUAI_MARGIN * block_far, 2)],
         "min_px": round(MIN_PX_SHARE * block_far, 2),
+        "complex_edges": [round(COMPLEX_MARGIN * float(v), 2) for v in busiest],
         "floor": floor,
     }
     world.pose({"robot": (ORIGIN[0], ORIGIN[1], 0.0)}, home)

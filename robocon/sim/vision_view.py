@@ -1,5 +1,6 @@
-"""``robocon vision``: one webcam frame at a pose, the vision program's search on it, every
-stage's image (as the thesis's Fig. 7.3 and 7.5 show them) and what it found.
+"""``robocon vision``: one webcam frame at a pose, the vision program's searches on it (the
+white block, 7.2.1; the obstacles, 7.2.2; the lines ahead, 7.2.3), every stage's image (as
+the thesis's Fig. 7.3, 7.5 and 7.7 show them) and what it found.
 
 The world is built from the default field and settings (``seed`` draws its as-built
 errors and the camera's noise); the robot is put at ``pose`` and the field's white blocks
@@ -14,12 +15,13 @@ from math import cos, hypot, radians, sin
 from pathlib import Path
 
 import cv2
+import numpy as np
 
 from robocon.field.world import World
-from robocon.vision import calibration, searchbox
+from robocon.vision import avoid, calibration, localize, searchbox
 
 STAGES = ("cvResize", "cvCvtColor", "s", "thresh", "XErode", "YErode", "XCombine", "YCombine",
-          "XLongErode", "YLongErode")
+          "XLongErode", "YLongErode", "gray", "cvCanny", "detectComplex")
 
 
 class ViewError(ValueError):
@@ -51,7 +53,10 @@ def view(pose, blocks, seed: int, out: Path, t_s: float = 0.0) -> dict:
     world.pose({"robot": tuple(pose)}, {**dict(world.block_positions()), **placed})
     frame = world.render_camera(round(t_s * 1e9))
     stages: dict = {}
-    found = searchbox.SearchBox(frame, calibration.load(), stages)
+    table = calibration.load()
+    found = searchbox.SearchBox(frame, table, stages)
+    obstacles = avoid.AvoidCollison(frame, table, stages)
+    lines = localize.Localize(frame)
     out.mkdir(parents=True, exist_ok=True)
     files = {"frame": "frame.png"}
     cv2.imwrite(str(out / "frame.png"), frame)
@@ -60,17 +65,23 @@ def view(pose, blocks, seed: int, out: Path, t_s: float = 0.0) -> dict:
         cv2.imwrite(str(out / fname), stages[name])
         files[name] = fname
     truth = [robot_coords(pose, xy) for xy in blocks]
-    result = {"pose": list(pose), "seed": seed, "block": {"found": found is not None}}
+    result = {"pose": list(pose), "seed": seed, "block": {"found": found is not None}, "obstacles": obstacles,
+              "lines": lines}
     marked = frame.copy()
+    scale = frame.shape[1] / searchbox.WIDTH
     if found is not None:
         result["block"].update(x_mm=round(found[0], 1), y_mm=round(found[1], 1))
         u, v = stages["judge"]
-        scale = frame.shape[1] / searchbox.WIDTH
         cv2.drawMarker(marked, (round(u * scale), round(v * scale)), (0, 0, 255), cv2.MARKER_CROSS, 16, 2)
         if truth:
             nearest = min(truth, key=lambda p: hypot(p[0] - found[0], p[1] - found[1]))
             result["block"]["truth_mm"] = [round(nearest[0], 1), round(nearest[1], 1)]
             result["block"]["error_mm"] = round(hypot(nearest[0] - found[0], nearest[1] - found[1]), 1)
+    for r, c in zip(*np.nonzero(avoid.detectComplex(stages["cvCanny"], table.data["complex_edges"]))):
+        x0, y0 = int(c * avoid.CELL_PX), int(r * avoid.CELL_PX)
+        cv2.rectangle(marked, (x0, y0), (x0 + avoid.CELL_PX - 1, y0 + avoid.CELL_PX - 1), (0, 160, 255), 1)
+    cv2.putText(marked, f"lines ahead: {lines}", (4, frame.shape[0] - 6), cv2.FONT_HERSHEY_SIMPLEX, 0.4,
+                (255, 255, 255), 1, cv2.LINE_AA)
     cv2.imwrite(str(out / "result.png"), marked)
     files["result"] = "result.png"
     result["files"] = files
