@@ -83,9 +83,9 @@ def test_camera_projects_grid_crossings_where_the_pinhole_model_puts_them():
     w = World(config={"start": (3750.0, -3500.0, 90.0), "others": {}, "camera": cam_cfg, "placement": place}, seed=0)
     img = w.render_camera(0)
     assert img.shape == (240, 320, 3) and img.dtype == np.uint8
-    # independent pinhole: camera 250 mm ahead, 450 mm up, tilted 35 deg down, hfov 50 deg
+    # independent pinhole: camera 250 mm ahead, 450 mm up, tilted 30 deg down, hfov 50 deg
     fx = 160 / tan(radians(25))
-    cx, cy, h, tilt = 3750.0, -3500.0 + 250.0, 450.0, radians(35)
+    cx, cy, h, tilt = 3750.0, -3500.0 + 250.0, 450.0, radians(30)
     for X, Y in ((3750.0, -2750.0), (3750.0, -2250.0), (4250.0, -2250.0), (3250.0, -2250.0)):
         fwd, right = Y - cy, X - cx  # heading +y: forward is +y, right is +x
         zc = fwd * cos(tilt) + h * sin(tilt)
