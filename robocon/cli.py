@@ -367,6 +367,9 @@ def _xy_list(text: str, name: str, n: int) -> tuple:
     return values
 
 
+MAX_VISION_TIME_S = 3600.0  # a frame's virtual time: within an hour, as a match's length
+
+
 def _add_vision(sub):
     p = _command(sub, "vision", "run the vision program on one webcam frame",
                  "Render the webcam's frame with the robot at a pose (and white blocks where given), run "
@@ -389,8 +392,10 @@ def _cmd_vision(args) -> int:
 
     pose = _xy_list(args.pose, "--pose", 3)
     blocks = [_xy_list(b, "--block", 2) for b in args.block]
-    if not math.isfinite(args.time_s) or args.time_s < 0:
-        raise BadInput(f"--time-s must be a finite time >= 0, got {args.time_s}")
+    if not math.isfinite(args.time_s) or not 0 <= args.time_s <= MAX_VISION_TIME_S:
+        raise BadInput(f"--time-s must be a time in [0, {MAX_VISION_TIME_S:g}] s, got {args.time_s:g}")
+    if args.seed < 0:
+        raise BadInput(f"--seed must be >= 0, got {args.seed}")
     try:
         result = view(pose, blocks, args.seed, Path(args.out), args.time_s)
     except ViewError as exc:
@@ -426,6 +431,8 @@ def _cmd_calibrate(args) -> int:
 
     from robocon.sim import camera_calibration as cc
 
+    if args.check and args.out:
+        raise BadInput("calibrate-camera: --check compares the package's table and writes nothing; drop --out")
     data = cc.build()
     path = Path(args.out) if args.out else cc.table_path()
     if args.check:

@@ -81,6 +81,8 @@ def measure(runs: int, seed: int) -> tuple[list[dict], list[dict]]:
             ahead, left, (bx, by) = _place(rng, pose)
             if _in_view(world, pose, bx, by):
                 break
+        else:  # the view covers a third of the area drawn from: 1000 misses is a broken camera or pose
+            raise RuntimeError(f"no place in view from the pose {pose} in 1000 draws")
         t_ns = round(rng.uniform(0.0, LIGHT_SPAN_S) * 1e9)
         world.pose({"robot": pose}, {**parked, BLOCK: (bx, by, None)})
         found = searchbox.SearchBox(world.render_camera(t_ns), table)

@@ -6,8 +6,8 @@ the 500 mm grid, heading +x); at each, the webcam's view is rendered and:
 
 - **floor**: every crossing of the grid in view is found in the image. The camera model
   names which crossing is which, as the operator who placed the robot knows; its pixel
-  is *measured*: the centroid of the white-line pixels (the program's own S-plane
-  threshold) in a window about the crossing, re-centred until it settles. A cross's arms
+  is *measured*: the centroid of the white-line pixels (the program's own target
+  threshold, searchbox.thresh) in a window about the crossing, re-centred until it settles. A cross's arms
   balance about its centre, so the centroid finds it; the painted lines are where the
   as-built field put them, so the table carries their error as a real one would;
 - the obstacle search's edge counts (avoid.py), a row of 20 x 20 cells at a time: a quarter
@@ -18,8 +18,10 @@ the 500 mm grid, heading +x); at each, the webcam's view is rendered and:
   FANGKUAI from a block's size there (the long-run filters must keep it), a white block
   stood on each crossing in view and measured in the image.
 
-Several placements, stepped by ``STEP_MM`` across a grid cell, make the reference points
-denser than one view's crossings (500 mm apart); this is ours, the thesis shows one view.
+Several placements, an 8 x 8 pattern ``STEP_MM`` (62.5 mm) apart across a grid cell, make
+the reference points denser than one view's crossings (500 mm apart) and cover the frame
+from its near edge; this is ours, the thesis shows one view. The edges and the blocks are
+measured at a quarter of them (``SPARSE``), which holds every phase of the grid they need.
 The table is written to ``robocon/vision/reference.json``, which the program loads; a
 test checks that it is what this command builds today, so a change to the camera model
 that forgets to regenerate it fails.
@@ -39,18 +41,19 @@ from robocon.vision import avoid, calibration, searchbox
 #: 1.5 m of clear floor ahead (the nearest raised things, the bridge pillars at y = -2000 and
 #: the floor block at (5500, -3500), are outside the view)
 ORIGIN = (2250.0, -3250.0)
-STEP_MM = 125.0
-STEPS = 4  # placements STEP_MM apart in x and in y: a 4 x 4 pattern over one grid cell
+STEP_MM = 62.5
+STEPS = 8  # placements STEP_MM apart in x and in y: an 8 x 8 pattern over one grid cell
 CENTROID_HALF_PX = 5  # the window about a crossing, in the program's pixels
 CALIBRATION_SEED = 0
 BLOCK = "white_own_1"  # the block stood on the crossings (any white block of the field file)
 GEZI_MARGIN = 1.5  # a short-run threshold is this many times the widest line run it must remove, plus 1 px
 FANGKUAI_MARGIN = 1.5  # a long-run threshold is this many times the block's widest run it must keep
 CLEAR_OF_CROSSING_MM = 100.0  # a line's width is measured this far from any crossing
-MIN_PX_SHARE = 0.5
+MIN_PX_SHARE = 0.5  # Judge asks for runs of at least this share of the farthest block's size
 COMPLEX_MARGIN = 1.25  # a complex cell has this many times the edge pixels of the busiest bare-field cell
-LIGHT_TIMES_S = (0.0, 1.75, 5.25)
-EDGE_HEADINGS_DEG = (0.0, 15.0, 30.0, 45.0)  # the bare field's edges are measured at these headings  # the hall's light at its mean, brightest and dimmest (a 7 s swing)  # Judge asks for runs of at least this share of the farthest block's size
+LIGHT_TIMES_S = (0.0, 1.75, 5.25)  # the hall's light at its mean, brightest and dimmest (a 7 s swing)
+EDGE_HEADINGS_DEG = (0.0, 15.0, 30.0, 45.0)  # the bare field's edges are measured at these headings
+SPARSE = 2  # the edges and the blocks are measured at every SPARSE-th placement each way (16 of 64)
 
 
 def _world() -> World:
@@ -58,22 +61,15 @@ def _world() -> World:
 
 
 def _placements():
+    """(x, y, sparse): each placement, and whether the sparser measurements are taken there."""
     for i in range(STEPS):
         for j in range(STEPS):
-            yield ORIGIN[0] - i * STEP_MM, ORIGIN[1] + j * STEP_MM
+            yield ORIGIN[0] - i * STEP_MM, ORIGIN[1] + j * STEP_MM, i % SPARSE == 0 and j % SPARSE == 0
 
 
 def _to_robot(px, py, rx, ry):
     """World point -> robot coordinates of a robot at (rx, ry) heading +x: (ahead, left)."""
     return px - rx, py - ry
-
-
-def _program_pixel(world: World, R, C, pt) -> np.ndarray:
-    """The world floor point's pixel in the program's WIDTH x HEIGHT image (for naming only)."""
-    cam = world.camera
-    uv = cam.project(np.array([[pt[0], pt[1], 0.0]]), R, C)[0]
-    scale = searchbox.WIDTH / cam.size[0]
-    return uv * scale + (scale - 1) / 2  # cv2.resize's pixel centres
 
 
 def _line_mask(frame) -> np.ndarray:
@@ -98,12 +94,15 @@ def _centroid(mask, guess, half=CENTROID_HALF_PX, rounds=5):
 
 
 def _crossings_in_view(world: World, R, C):
+    """((x, y), its program pixel) of every crossing of the grid in the frame."""
     f = world.field
-    for gx in f.x_lines:
-        for gy in f.y_lines:
-            uv = _program_pixel(world, R, C, (gx, gy))
-            if np.all(np.isfinite(uv)) and 0 <= uv[0] < searchbox.WIDTH and 0 <= uv[1] < searchbox.HEIGHT:
-                yield (gx, gy), uv
+    grid = np.array([(gx, gy, 0.0) for gx in f.x_lines for gy in f.y_lines])
+    cam = world.camera
+    scale = searchbox.WIDTH / cam.size[0]
+    uv = cam.project(grid, R, C) * scale + (scale - 1) / 2  # cv2.resize's pixel centres
+    ok = np.all(np.isfinite(uv), axis=1)
+    ok[ok] &= (uv[ok, 0] >= 0) & (uv[ok, 0] < searchbox.WIDTH) & (uv[ok, 1] >= 0) & (uv[ok, 1] < searchbox.HEIGHT)
+    return [((float(x), float(y)), uv[i]) for i, (x, y, _z) in enumerate(grid) if ok[i]]
 
 
 def _line_widths(world: World, R, C, mask, rx: float, ry: float):
@@ -186,8 +185,8 @@ def build() -> dict:
     across: dict = {}
     down: dict = {}
     busiest = None
-    for rx, ry in _placements():  # 1: the floor alone: the crossings, the lines' widths, their edges
-        for heading in EDGE_HEADINGS_DEG:  # the grid seen square and slanted: a slanted line has more edge a cell
+    for rx, ry, sparse in _placements():  # 1: the floor alone: the crossings, the lines' widths, their edges
+        for heading in EDGE_HEADINGS_DEG if sparse else ():  # square and slanted: a slanted line has more edge a cell
             world.pose({"robot": (rx, ry, heading)}, home)
             for t_s in LIGHT_TIMES_S:
                 gray = cv2.cvtColor(world.render_camera(round(t_s * 1e9)), cv2.COLOR_BGR2GRAY)
@@ -196,15 +195,17 @@ def build() -> dict:
         world.pose({"robot": (rx, ry, 0.0)}, home)
         R, C = camera_axes(rx, ry, 0.0, cam)
         mask = _line_mask(world.render_camera(0))
-        a_widths, d_widths = _line_widths(world, R, C, mask, rx, ry)
-        _merge_max(across, a_widths)
-        _merge_max(down, d_widths)
-        crossings = [g for g, _ in _crossings_in_view(world, R, C)]
-        for (gx, gy), guess in _crossings_in_view(world, R, C):
+        if sparse:
+            a_widths, d_widths = _line_widths(world, R, C, mask, rx, ry)
+            _merge_max(across, a_widths)
+            _merge_max(down, d_widths)
+        in_view = _crossings_in_view(world, R, C)
+        crossings = [g for g, _ in in_view]
+        for (gx, gy), guess in in_view:
             found = _centroid(mask, guess)
             if found is not None:
                 floor.append([round(float(found[0]), 3), round(float(found[1]), 3), *_to_robot(gx, gy, rx, ry)])
-        views.append((rx, ry, mask, crossings))
+        views.append((rx, ry, mask, crossings if sparse else []))
     gezi_x = tuple(GEZI_MARGIN * v + 1 for v in _envelope_ends(across))
     gezi_y = tuple(GEZI_MARGIN * v + 1 for v in _envelope_ends(down))
     sizes: dict = {}

@@ -46,6 +46,10 @@ def view(pose, blocks, seed: int, out: Path, t_s: float = 0.0) -> dict:
     if not (f.x_min <= pose[0] <= f.x_max and f.y_min <= pose[1] <= f.y_max):
         raise ViewError(f"--pose {pose[0]:g},{pose[1]:g} is outside the field "
                         f"(x {f.x_min:g}..{f.x_max:g}, y {f.y_min:g}..{f.y_max:g})")
+    for x, y in blocks:
+        if not (f.x_min <= x <= f.x_max and f.y_min <= y <= f.y_max):
+            raise ViewError(f"--block {x:g},{y:g} is outside the field "
+                            f"(x {f.x_min:g}..{f.x_max:g}, y {f.y_min:g}..{f.y_max:g})")
     names = white_blocks(world)
     if len(blocks) > len(names):
         raise ViewError(f"--block: the field has {len(names)} white blocks, {len(blocks)} given")
@@ -56,7 +60,7 @@ def view(pose, blocks, seed: int, out: Path, t_s: float = 0.0) -> dict:
     table = calibration.load()
     found = searchbox.SearchBox(frame, table, stages)
     obstacles = avoid.AvoidCollison(frame, table, stages)
-    lines = localize.Localize(frame)
+    lines = localize.Localize(frame, table)
     out.mkdir(parents=True, exist_ok=True)
     files = {"frame": "frame.png"}
     cv2.imwrite(str(out / "frame.png"), frame)

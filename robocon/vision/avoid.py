@@ -52,7 +52,8 @@ def localComplex(cells: np.ndarray, table, frame_width: int) -> list[dict]:
         bottom = rows.max()
         low = cols[rows == bottom]
         v = (bottom + 1) * CELL_PX * scale - 0.5  # the cells' bottom edge, in the table's pixels
-        u0, u1 = low.min() * CELL_PX * scale, (low.max() + 1) * CELL_PX * scale - 1
+        # the cells' outer edges: frame pixel c * CELL_PX's left edge is table pixel c * CELL_PX * scale - 0.5
+        u0, u1 = low.min() * CELL_PX * scale - 0.5, (low.max() + 1) * CELL_PX * scale - 0.5
         lx, ly = table.trans2real2(u0, v, 0)
         rx, ry = table.trans2real2(u1, v, 0)
         mx, my = table.trans2real2((u0 + u1) / 2, v, 0)

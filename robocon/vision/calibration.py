@@ -12,29 +12,29 @@ table also carries the run filters' NEAR/FAR thresholds measured from the same i
 the camera's mount as the team measured it.
 
 ``trans2real2``'s third argument (the thesis passes 1) says what the image point is: 0, a
-point on the floor; 1, the far edge of a white block's top face (what Judge reports), a
-block's height above the floor (``BLOCK_SIZE_MM``, the rules' 150 mm cube; our reading of
-the 1, docs/VISION.md). The floor point on the same ray is farther from the camera's foot
-by H / (H - 150), H the lens's height (similar triangles), so the edge lies at
-(H - 150) / H of the way out to it, and the block's centre half a block nearer.
+point on the floor; 1, the foot of a white block's front face (what Judge reports), whose
+centre lies half a block (``BLOCK_SIZE_MM``, the rules' 150 mm cube) farther along the
+floor from the camera's foot (our reading of the 1, docs/VISION.md).
 
 Robot coordinates: x ahead of the rotation centre, y to the left, mm. Pixels are those of
 the program's WIDTH x HEIGHT image (searchbox.py).
 
-Interpolation (ours; the thesis says only "the nearest few"): the ``NEAREST`` reference
-points nearest in the image, a least-squares affine map from image to floor over them,
-each weighted by 1 / (1 + d^2) with d its distance in pixels, evaluated at the point. A point
-on a reference point gets (nearly) that point's position; between them the map is locally
-the perspective's tangent; outside the table it extrapolates the nearest cell's map.
+Interpolation (ours; the thesis says only "the nearest few"): the reference points are
+joined into triangles once (a Delaunay triangulation, OpenCV's Subdiv2D), and a point is
+interpolated linearly in the triangle that holds it, from its three corners: exactly the
+reference position on a reference point, the nearest three around it between them.
+Outside the table the triangle it lies least outside extrapolates. (A least-squares fit
+over the nearest few points failed: along a floor line the nearest six lie on one image
+line, and the fit across it blew up by a metre.)
 """
 
 import json
 from functools import lru_cache
 from importlib import resources
 
+import cv2
 import numpy as np
 
-NEAREST = 6
 MODE_FLOOR, MODE_BLOCK = 0, 1
 BLOCK_SIZE_MM = 150.0  # the white blocks' edge (2.1.3; field/field.toml's blocks)
 TABLE_FILE = "reference.json"
@@ -48,7 +48,7 @@ class ReferenceTable:
         self.fangkuai = data["fangkuai"]  # (near, far) px
         self.min_px = data["min_px"]
         self.camera_x_mm = data["camera"]["mount_x_mm"]  # the lens's foot on the floor, ahead of the centre
-        self.camera_h_mm = data["camera"]["height_mm"]  # the lens's height, as the team measured it
+        self.triangles = _triangulate(self.points[:, :2])  # (n, 3) indices of the reference points
 
     def trans2real2(self, u: float, v: float, mode: int = MODE_BLOCK) -> tuple[float, float]:
         """(x_mm ahead, y_mm left) of the image point (u, v) of the WIDTH x HEIGHT image:
@@ -63,15 +63,36 @@ class ReferenceTable:
         return x, y
 
     def _floor(self, u: float, v: float) -> tuple[float, float]:
-        pts = self.points
-        d2 = (pts[:, 0] - u) ** 2 + (pts[:, 1] - v) ** 2
-        near = np.argsort(d2, kind="stable")[:NEAREST]
-        p = pts[near]
-        w = np.sqrt(1.0 / (1.0 + d2[near]))
-        a = np.column_stack([p[:, 0], p[:, 1], np.ones(len(p))]) * w[:, None]
-        coef, *_ = np.linalg.lstsq(a, p[:, 2:4] * w[:, None], rcond=None)
-        x, y = np.array([u, v, 1.0]) @ coef
+        """Linear in the triangle of reference points that holds (u, v) (barycentric)."""
+        p = self.points
+        tri = self.triangles
+        a, b, c = p[tri[:, 0], :2], p[tri[:, 1], :2], p[tri[:, 2], :2]
+        v0, v1 = b - a, c - a
+        d = np.array([u, v]) - a
+        det = v0[:, 0] * v1[:, 1] - v0[:, 1] * v1[:, 0]
+        l1 = (d[:, 0] * v1[:, 1] - d[:, 1] * v1[:, 0]) / det
+        l2 = (v0[:, 0] * d[:, 1] - v0[:, 1] * d[:, 0]) / det
+        bary = np.column_stack([1.0 - l1 - l2, l1, l2])
+        k = int(np.argmax(bary.min(axis=1)))  # inside: all three >= 0; else the least outside
+        w = bary[k]
+        x, y = w @ p[tri[k], 2:4]
         return float(x), float(y)
+
+
+def _triangulate(uv: np.ndarray) -> np.ndarray:
+    """Delaunay triangles of the image points, as (n, 3) indices into them."""
+    lo, hi = uv.min(axis=0) - 1.0, uv.max(axis=0) + 1.0
+    sub = cv2.Subdiv2D((int(np.floor(lo[0])), int(np.floor(lo[1])), int(np.ceil(hi[0] - lo[0])) + 1,
+                        int(np.ceil(hi[1] - lo[1])) + 1))
+    for u, v in uv:
+        sub.insert((float(u), float(v)))
+    index = {(round(float(u), 3), round(float(v), 3)): i for i, (u, v) in enumerate(uv)}
+    out = []
+    for t in sub.getTriangleList():
+        corners = [index.get((round(float(t[2 * j]), 3), round(float(t[2 * j + 1]), 3))) for j in range(3)]
+        if None not in corners:  # the triangles to Subdiv2D's outer corners are not ours
+            out.append(corners)
+    return np.array(out, int)
 
 
 def load(data: dict | None = None) -> ReferenceTable:

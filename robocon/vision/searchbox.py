@@ -37,7 +37,7 @@ import cv2
 import numpy as np
 
 WIDTH, HEIGHT = 160, 120  # the program's working size after cvResize (ours: a quarter of the 320 x 240 webcam frame's area)
-THRESH = 200  # ours: S-plane level of the target: a white block's top face (250-255 at every lighting; its sides swing with the light, docs/VISION.md), the green floor ~45-65
+THRESH = 200  # ours: the level of the target on the s and v planes: a white block reads 200-255 on one of them at every lighting, the green floor 20-65 on both (docs/VISION.md)
 
 BLACK, WHITE = 0, 255
 
@@ -122,14 +122,12 @@ def Judge(xrun, yrun, min_px: float):
 
     A block needs the widest run at least ``min_px`` across, the tallest MIN_HEIGHT_PX
     down and at least MIN_ASPECT of the widest (a cube's face and top; a sliver of a robot's
-    edge or a line is wide and thin), crossing each other (the widest row lies within the tallest column's extent and
-    that column within the row's), and its top in the frame (a block cut by the frame's top
-    edge has no far edge to locate). Its image point is the middle of the widest row across
-    and the top of the tallest run down: the far edge of its top face. That edge is the
-    same at every lighting; the bottom is not: the sides' S-plane level swings across
-    THRESH with the light (OpenCV's hue wraps at B = 180, docs/VISION.md), so the region
-    ends at the top face's near edge or at the front face's foot. Returns (u, v) in pixels
-    of the WIDTH x HEIGHT image, or None."""
+    edge or a line is wide and thin), the two crossing each other (the widest row lies
+    within the tallest column's extent and that column within the row's), and its bottom
+    inside the frame (a block cut by the frame's bottom edge has no foot to locate). Its
+    image point is the middle of the widest row across and the bottom of the tallest run
+    down: where its front face meets the floor. Returns (u, v) in pixels of the
+    WIDTH x HEIGHT image, or None."""
     if xrun is None or yrun is None:
         return None
     row, x0, x1 = xrun

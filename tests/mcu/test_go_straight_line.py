@@ -164,13 +164,14 @@ def test_closed_loop_converges_onto_the_line_and_stops_at_its_end(name):
     start, _, beta, _, _ = LINES[name]
     b = radians(beta)
     end = (start[0] + 4000 * cos(b), start[1] + 4000 * sin(b))
-    # start 100 mm to the right of the line's start, turned 10 deg away from it
-    bot = Unicycle(start[0] + 100 * sin(b), start[1] - 100 * cos(b), beta - 10)
+    # start 100 mm to the right of the line's start, heading along it (so the hand model holds
+    # from the start: a robot turned away first swings out, and its decay starts from there)
+    bot = Unicycle(start[0] + 100 * sin(b), start[1] - 100 * cos(b), beta)
     errors = bot.drive(GoStraightLine(start, end, 0, 1000, 0, 300, 1000))
-    assert max(e for _, e in errors[: len(errors) // 4]) > 90  # it did start off the line
+    assert errors[0][1] == pytest.approx(100.0)  # it did start off the line
     for along, e in errors:
-        if along > 1000:  # the turn back towards the line is over
-            assert e == pytest.approx(100 * exp(-along / LOOK_AHEAD_MM), abs=6.0)
+        if along > 500:  # the PID has brought e near 0
+            assert e == pytest.approx(100 * exp(-along / LOOK_AHEAD_MM), abs=4.0)
     lateral = 100 * exp(-4000 / LOOK_AHEAD_MM)  # 9.8 mm
     assert hypot(bot.x - end[0], bot.y - end[1]) < hypot(lateral, STOP_WITHIN_MM)
 

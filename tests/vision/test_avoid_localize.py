@@ -24,19 +24,20 @@ def test_detect_complex_holds_each_row_of_cells_to_its_own_count():
     assert avoid.detectComplex(edge, [120, 50]).tolist() == [[False, False], [False, True]]
 
 
-def test_count_line_num_counts_the_smoothed_maxima_that_fill_a_row():
-    w = 40
-    b = np.full((30, w), WHITE, np.uint8)
-    b[5:7, :] = BLACK  # a line across, 2 rows
-    b[15, 2:38] = BLACK  # another, 36 of 40 across
-    b[22:28, 10:20] = BLACK  # a block: a quarter of the width, not a line
-    b[:, 30] = BLACK  # a line running ahead: one pixel a row
-    # smoothed over 3 rows, the lines' peaks are 27.7 and 13 + 1 = 12.7 ... by hand:
-    # rows 5-6 hold 40 each, their neighbours 1: (1 + 40 + 40) / 3 = 27 at rows 5 and 6 (a plateau, once);
-    # row 15 holds 36 (its own pixel at column 30 is inside the run): (1 + 36 + 1) / 3 = 12.7 < 0.35 * 40 = 14
-    assert localize.CountLineNum(b) == 1
-    b[14:17, 2:38] = BLACK  # the second line 3 rows thick: (36 + 36 + 36) / 3 = 36 >= 14
-    assert localize.CountLineNum(b) == 2
+def test_count_line_num_counts_the_smoothed_maxima_that_fill_the_band_and_are_thin():
+    w = 40  # the band is columns 10..29: 20 wide, a line needs 0.4 x 20 = 8 after smoothing
+    b = np.full((40, w), WHITE, np.uint8)
+    b[5, :] = BLACK  # a line across one row thick: [1, 2, 1] / 4 of 20 -> 10 at its row
+    b[15, 12:16] = BLACK  # a short piece, 4 of the band: 2 after smoothing
+    b[22:34, 10:25] = BLACK  # a block: 15 of the band, but 12 rows tall
+    b[:, 20] = BLACK  # a line running ahead: one pixel a row, everywhere
+    thin = np.full(40, 4.0)  # no line is thicker than 4 rows here
+    # the line at row 5: 1 + (20 * 2 + 1 + 1) / 4 ... by hand: rows 4, 5, 6 hold 1, 20, 1:
+    # smoothed row 5 = (1 + 40 + 1) / 4 = 10.5 >= 8; the block's rows hold 15 (its own column 20
+    # inside it): 12 rows at 15 >= 8, taller than 4: not a line
+    assert localize.CountLineNum(b, 0, thin) == 1
+    assert localize.CountLineNum(b, 0, None) == 2  # without the thickness the block would count
+    assert localize.CountLineNum(b, 10, thin) == 0  # the line at row 5 is beyond the reach row 10
 
 
 def _world(others: bool):
@@ -44,18 +45,30 @@ def _world(others: bool):
     return w, {n: (200.0 + 250 * i, 4600.0, None) for i, n in enumerate(w.block_positions())}
 
 
-@pytest.mark.parametrize("x,expected", [(6500.0, 2), (7000.0, 1), (5400.0, 3), (7300.0, 0)])
+@pytest.mark.parametrize("x,expected", [(6500.0, 2), (7000.0, 1), (5400.0, 2), (7300.0, 0), (2000.0, 2)])
 def test_the_lines_counted_ahead_are_the_field_file_s_within_reach(x, expected):
-    """Heading +x along y = -3000 towards the east fence: the lines across (x = 250 mod 500, the
-    field file's) between 0.64 m, the near edge of the view, and 1.9 m ahead, at three lightings:
-    from 6500, 7250 and 7750; from 7000, 7750; from 5400, 6250, 6750 and 7250; from 7300 none
-    (7750 is 450 mm ahead, below the view)."""
+    """Heading along y = -3000 towards the east fence, within the 5 deg the count allows: the
+    lines across (the field file's, x = 250 mod 500) between the view's near edge (0.64 m)
+    and REACH_MM (1.5 m) ahead, at three lightings and on three as-built fields: from 6500,
+    7250 and 7750; from 7000, 7750; from 5400, 6250 and 6750 (7250 is 1.85 m ahead); from 7300
+    none (7750 is 450 mm ahead, below the view); from 2000, 2750 and 3250."""
+    table = calibration.load()
+    for seed in (1, 5, 8):
+        w = World(config={"others": {}}, seed=seed)
+        park = {n: (200.0 + 250 * i, 4600.0, None) for i, n in enumerate(w.block_positions())}
+        assert len([g for g in w.field.x_lines if 640.0 <= g - x <= localize.REACH_MM]) == expected
+        for heading in (-4.0, 0.0, 3.0):
+            w.pose({"robot": (x, -3000.0, heading)}, park)
+            for t_s in (0.0, 1.75, 5.25):
+                assert localize.Localize(w.render_camera(round(t_s * 1e9)), table) == expected, (seed, heading, t_s)
+
+
+def test_a_block_ahead_is_not_a_line():
+    table = calibration.load()
     w, park = _world(False)
-    near = [g for g in w.field.x_lines if 640.0 <= g - x <= 1900.0]
-    assert len(near) == expected
-    w.pose({"robot": (x, -3000.0, 0.0)}, park)
-    for t_s in (0.0, 1.75, 5.25):
-        assert localize.Localize(w.render_camera(round(t_s * 1e9))) == expected
+    w.pose({"robot": (2000.0, -3000.0, 0.0)}, {**park, "white_own_1": (2700.0, -3000.0, None)})
+    # the lines 750 and 1250 ahead, the block 700 ahead in front of the first: never a third
+    assert localize.Localize(w.render_camera(0), table) <= 2
 
 
 def test_a_bare_field_has_no_obstacle_and_another_robot_is_found_at_its_near_face():

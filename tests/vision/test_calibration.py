@@ -41,11 +41,57 @@ def test_a_block_is_half_a_block_beyond_its_foot_along_the_floor_from_the_camera
     assert t.trans2real2(40.0, 95.0, calibration.MODE_FLOOR) == pytest.approx((1050.0, 600.0))
 
 
-def test_the_packaged_table_is_what_calibrate_camera_builds_today():
-    """Fails when the camera model, the program's thresholds or the field change and nobody ran
-    `robocon calibrate-camera`."""
-    packaged = json.loads(cc.table_path().read_text())
-    assert packaged == json.loads(json.dumps(cc.build()))
+def _pinhole_floor(u: float, v: float):
+    """The floor point (ahead, left, mm) seen at the program's pixel (u, v), worked from the camera's
+    settings alone (an independent pinhole: 50 deg across, 320 x 240, the lens 250 mm ahead of the
+    centre and 450 mm up, looking 30 deg down), not from the camera model's code."""
+    from math import radians, tan
+    fu, fv = (u + 0.25) * 2.0, (v + 0.25) * 2.0  # back to the 320 x 240 frame (cv2.resize's pixel centres)
+    f = 160.0 / tan(radians(25.0))
+    xc, yc = (fu - 160.0) / f, (fv - 120.0) / f  # camera frame: x right, y down, z along the axis
+    t = radians(30.0)
+    # the ray's drop per unit along the axis: the axis drops sin t, "down" in the image drops cos t
+    down = np.sin(t) + yc * np.cos(t)
+    s = 450.0 / down
+    ahead = 250.0 + s * (np.cos(t) - yc * np.sin(t))
+    left = -s * xc
+    return ahead, left
+
+
+def test_trans2real2_on_the_packaged_table_matches_the_pinhole_over_the_floor_in_view():
+    """Every second pixel of the image, inside the table's reference points (the triangles hold
+    it), against the floor a pinhole puts there: the median within 10 mm, nine in ten within
+    30 mm and every one within 60 mm out to 2 m ahead (the lines are painted a few mm off their
+    place; a pixel is 10-30 mm of floor; a triangle spans 62.5 mm). A least-squares fit over the
+    nearest six points, which lie on one image line along a floor line, was 780 mm off here."""
+    t = calibration.load()
+    errs = {}
+    for v in range(0, searchbox.HEIGHT, 2):
+        for u in range(0, searchbox.WIDTH, 2):
+            ahead, left = _pinhole_floor(u, v)
+            if ahead > 2000.0 or not _inside(t, u, v):
+                continue
+            x, y = t.trans2real2(u, v, calibration.MODE_FLOOR)
+            errs.setdefault(ahead < 1000.0, []).append(hypot(x - ahead, y - left))
+    for near, e in errs.items():
+        assert len(e) > 300 and np.median(e) < 10.0 and np.percentile(e, 90) < 30.0, (near, np.median(e))
+        assert max(e) < 60.0, (near, max(e))
+
+
+def _inside(t, u, v) -> bool:
+    p, tri = t.points, t.triangles
+    a, b, c = p[tri[:, 0], :2], p[tri[:, 1], :2], p[tri[:, 2], :2]
+    v0, v1, d = b - a, c - a, np.array([u, v]) - a
+    det = v0[:, 0] * v1[:, 1] - v0[:, 1] * v1[:, 0]
+    l1 = (d[:, 0] * v1[:, 1] - d[:, 1] * v1[:, 0]) / det
+    l2 = (v0[:, 0] * d[:, 1] - v0[:, 1] * d[:, 0]) / det
+    return bool((np.minimum(np.minimum(1 - l1 - l2, l1), l2) >= 0).any())
+
+
+def test_a_reference_point_maps_to_its_own_position():
+    t = calibration.load()
+    for u, v, x, y in t.points[::7]:
+        assert t.trans2real2(u, v, calibration.MODE_FLOOR) == pytest.approx((x, y), abs=1e-6)
 
 
 def test_the_crossings_found_in_the_image_are_where_the_pinhole_puts_them():

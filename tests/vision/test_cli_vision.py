@@ -23,15 +23,29 @@ def test_vision_bad_input_is_one_line_and_exit_2(tmp_path, capsys):
                  ["vision", "--pose", "1,2,nan", "--out", str(tmp_path)],
                  ["vision", "--pose=-5,0,0", "--out", str(tmp_path)],  # outside the field
                  ["vision", "--pose", "2000,-3000,0", "--block", "x,1", "--out", str(tmp_path)],
-                 ["vision", "--pose", "2000,-3000,0", "--out", str(tmp_path)] + ["--block", "3000,-3000"] * 7):
+                 ["vision", "--pose", "2000,-3000,0", "--out", str(tmp_path)] + ["--block", "3000,-3000"] * 7,
+                 ["vision", "--pose", "2000,-3000,0", "--block", "1e12,5", "--out", str(tmp_path)],
+                 ["vision", "--pose", "2000,-3000,0", "--time-s", "1e300", "--out", str(tmp_path)],
+                 ["vision", "--pose", "2000,-3000,0", "--seed", "-1", "--out", str(tmp_path)]):
         assert main(argv) == 2, argv
         err = capsys.readouterr().err
         assert err.startswith("robocon: ") and err.count("\n") == 1, err
 
 
-def test_calibrate_camera_check_says_the_package_table_is_current_and_out_writes_elsewhere(tmp_path, capsys):
-    assert main(["calibrate-camera", "--check"]) == 0
-    assert "up to date" in capsys.readouterr().out
+def test_calibrate_camera_builds_the_packaged_table_and_check_tells_stale_from_current(tmp_path, capsys, monkeypatch):
+    """--out writes what the package holds (so the packaged table is what the command builds
+    today: a change to the camera model that forgets `robocon calibrate-camera` fails here);
+    --check compares without writing."""
+    from robocon.sim import camera_calibration as cc
+
     assert main(["calibrate-camera", "--out", str(tmp_path / "t.json")]) == 0
-    data = json.loads((tmp_path / "t.json").read_text())
-    assert data["format"] == "robocon-vision-reference" and len(data["floor"]) >= 60
+    built = json.loads((tmp_path / "t.json").read_text())
+    assert built == json.loads(cc.table_path().read_text())
+    assert built["format"] == "robocon-vision-reference" and len(built["floor"]) >= 400
+    capsys.readouterr()
+    monkeypatch.setattr(cc, "build", lambda: built)
+    assert main(["calibrate-camera", "--check"]) == 0 and "up to date" in capsys.readouterr().out
+    monkeypatch.setattr(cc, "build", lambda: {**built, "min_px": built["min_px"] + 1})
+    assert main(["calibrate-camera", "--check"]) == 1 and "stale" in capsys.readouterr().err
+    assert json.loads(cc.table_path().read_text()) == built  # --check wrote nothing
+    assert main(["calibrate-camera", "--check", "--out", str(tmp_path / "x.json")]) == 2

@@ -40,12 +40,14 @@ def test_xerode_removes_black_runs_shorter_than_the_rows_threshold():
 
 
 def test_yerode_judges_a_vertical_run_at_its_middle_row():
-    # one column; 7 rows, thresholds 1..7 from the top (far 1, near 7)
-    col = ["#", "#", ".", ".", "#", "#", "#"]
-    img = _image(col)
-    out = sb.YErode(1, 7, img, 7, 1)
-    # the run at rows 0-1 (middle row 0: threshold 1) stays; rows 4-6 (middle 5: 6) is shorter: gone
-    assert _text(out) == ["#", "#", ".", ".", ".", ".", "."]
+    # one column of 11 rows, thresholds 0..10 from the top (far 0, near 10)
+    def column(rows):
+        return _image(["#" if r in rows else "." for r in range(11)])
+
+    # rows 3-6, 4 long: middle row 4, threshold 4: kept (judged at its end row 6, threshold 6, it would go)
+    assert _text(sb.YErode(1, 11, column(range(3, 7)), 10, 0)) == _text(column(range(3, 7)))
+    # rows 4-8, 5 long: middle row 6, threshold 6: removed (judged at its start row 4, threshold 4, it would stay)
+    assert _text(sb.YErode(1, 11, column(range(4, 9)), 10, 0)) == _text(column([]))
 
 
 def test_xcombine_joins_short_gaps_between_runs_but_not_from_the_frame_edge():
@@ -90,30 +92,42 @@ def test_x_serch_and_y_serch_find_the_widest_and_tallest_runs():
 def test_judge_places_the_block_at_its_widest_rows_middle_and_its_tallest_runs_bottom():
     assert sb.Judge((50, 40, 59), (45, 44, 60), 8) == (49.5, 60.0)
     assert sb.Judge((50, 40, 59), (70, 44, 60), 8) is None  # the tallest run is beside the widest: two things
-    assert sb.Judge((50, 40, 59), (45, 52, 60), 8) is None  # the widest row is not within the tallest run
+    assert sb.Judge((30, 40, 59), (45, 44, 70), 8) is None  # the widest row (30) is above the tallest run
     assert sb.Judge((50, 40, 44), (42, 44, 60), 8) is None  # 5 px across: smaller than min_px
     assert sb.Judge((50, 40, 59), (45, 44, sb.HEIGHT - 1), 8) is None  # cut by the frame's bottom edge
     assert sb.Judge(None, (45, 44, 60), 8) is None
 
 
-def test_a_run_filter_over_a_whole_frame_is_the_per_row_rule():
-    """The numpy run machinery against a plain loop over every row, on a random binary frame."""
+def _plain(img, thr, what, axis):
+    """The run filters by a plain loop over every line of pixels: the rule as the thesis states it."""
+    m = (img == BLACK) if axis == 1 else (img == BLACK).T
+    out = m.copy() if what == "gap" else np.zeros_like(m)
+    for r in range(m.shape[0]):
+        line = m[r]
+        c, n = 0, len(line)
+        while c < n:
+            e = c
+            while e < n and line[e] == line[c]:
+                e += 1
+            mid_thr = thr[r] if axis == 1 else thr[(c + e - 1) // 2]
+            if line[c] and what == "short" and e - c >= mid_thr:
+                out[r, c:e] = True
+            elif line[c] and what == "long" and e - c <= mid_thr:
+                out[r, c:e] = True
+            elif not line[c] and what == "gap" and c > 0 and e < n and e - c < mid_thr:
+                out[r, c:e] = True
+            c = e
+    out = out if axis == 1 else out.T
+    return np.where(out, BLACK, WHITE).astype(np.uint8)
+
+
+@pytest.mark.parametrize("fn,what,axis", [(sb.XErode, "short", 1), (sb.YErode, "short", 0), (sb.XCombine, "gap", 1),
+                                          (sb.YCombine, "gap", 0), (sb.XLongErode, "long", 1),
+                                          (sb.YLongErode, "long", 0)])
+def test_each_run_filter_over_a_whole_frame_is_its_rule_line_by_line(fn, what, axis):
+    """The numpy run machinery against a plain loop, on random binary frames of the program's size."""
     rng = np.random.default_rng(3)
-    img = np.where(rng.random((sb.HEIGHT, sb.WIDTH)) < 0.4, BLACK, WHITE).astype(np.uint8)
-    thr = sb.row_thresholds(9.0, 2.0)
-    out = sb.XErode(sb.WIDTH, sb.HEIGHT, img, 9.0, 2.0)
-    for r in range(sb.HEIGHT):
-        row = img[r] == BLACK
-        want = np.zeros(sb.WIDTH, bool)
-        c = 0
-        while c < sb.WIDTH:
-            if row[c]:
-                e = c
-                while e < sb.WIDTH and row[e]:
-                    e += 1
-                if e - c >= thr[r]:
-                    want[c:e] = True
-                c = e
-            else:
-                c += 1
-        assert ((out[r] == BLACK) == want).all(), r
+    for density in (0.2, 0.5, 0.8):
+        img = np.where(rng.random((sb.HEIGHT, sb.WIDTH)) < density, BLACK, WHITE).astype(np.uint8)
+        near, far = 9.0, 2.0
+        assert (fn(sb.WIDTH, sb.HEIGHT, img, near, far) == _plain(img, sb.row_thresholds(near, far), what, axis)).all()
