@@ -1,5 +1,6 @@
-"""The vision program's host cost: SearchBox (thesis 7.2.1) on pre-rendered webcam frames, ms a
-frame (the render not counted). The issue's floor: at most 3 ms a frame on this machine.
+"""The vision program's host cost on pre-rendered webcam frames, ms a frame (the render not
+counted): SearchBox (7.2.1) alone, and the single loop's three searches (7.3: Localize,
+SearchBox, AvoidCollison). The issue's floor: at most 3 ms a frame on this machine.
 docs/PERFORMANCE.md ("Vision") has the figures. Run:
 
     .venv/bin/python scripts/bench_vision.py --frames 200
@@ -12,7 +13,7 @@ import time
 from robocon.reproduce import vision_accuracy as va
 from robocon.field.rng import component_rng
 from robocon.field.world import World
-from robocon.vision import calibration, searchbox
+from robocon.vision import avoid, calibration, localize, searchbox
 
 
 def main() -> None:
@@ -30,14 +31,21 @@ def main() -> None:
         world.pose({"robot": pose}, {**parked, va.BLOCK: (bx, by, None)})
         frames.append(world.render_camera(round(rng.uniform(0, va.LIGHT_SPAN_S) * 1e9)))
     table = calibration.load()
-    passes = []
-    for _ in range(args.repeat):
-        t0 = time.perf_counter()
-        for f in frames:
-            searchbox.SearchBox(f, table)
-        passes.append((time.perf_counter() - t0) / len(frames) * 1000.0)
-    print(f"SearchBox: median {statistics.median(passes):.2f} ms a frame over {args.repeat} passes of "
-          f"{len(frames)} frames (fastest {min(passes):.2f}, slowest {max(passes):.2f})")
+
+    def loop(f):
+        localize.Localize(f, table)
+        searchbox.SearchBox(f, table)
+        avoid.AvoidCollison(f, table)
+
+    for name, fn in (("SearchBox", lambda f: searchbox.SearchBox(f, table)), ("the three searches", loop)):
+        passes = []
+        for _ in range(args.repeat):
+            t0 = time.perf_counter()
+            for f in frames:
+                fn(f)
+            passes.append((time.perf_counter() - t0) / len(frames) * 1000.0)
+        print(f"{name}: median {statistics.median(passes):.2f} ms a frame over {args.repeat} passes of "
+              f"{len(frames)} frames (fastest {min(passes):.2f}, slowest {max(passes):.2f})")
 
 
 if __name__ == "__main__":

@@ -49,6 +49,7 @@ class ReferenceTable:
         self.min_px = data["min_px"]
         self.camera_x_mm = data["camera"]["mount_x_mm"]  # the lens's foot on the floor, ahead of the centre
         self.triangles = _triangulate(self.points[:, :2])  # (n, 3) indices of the reference points
+        self._rows: dict = {}  # x_mm -> row_ahead's answer
 
     def trans2real2(self, u: float, v: float, mode: int = MODE_BLOCK) -> tuple[float, float]:
         """(x_mm ahead, y_mm left) of the image point (u, v) of the WIDTH x HEIGHT image:
@@ -61,6 +62,14 @@ class ReferenceTable:
             if d > 0:
                 x, y = x + BLOCK_SIZE_MM / 2 * dx / d, y + BLOCK_SIZE_MM / 2 * dy / d
         return x, y
+
+    def row_ahead(self, x_mm: float, width: int, height: int) -> int:
+        """The first image row (from the top) whose floor straight ahead, at the middle column, is no
+        farther than x_mm; ``height`` if none. Worked out once a distance."""
+        key = (x_mm, width, height)
+        if key not in self._rows:
+            self._rows[key] = next((v for v in range(height) if self._floor(width / 2, v)[0] <= x_mm), height)
+        return self._rows[key]
 
     def _floor(self, u: float, v: float) -> tuple[float, float]:
         """Linear in the triangle of reference points that holds (u, v) (barycentric)."""

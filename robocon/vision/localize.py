@@ -44,10 +44,7 @@ def smooth(hist: np.ndarray) -> np.ndarray:
 
 def reach_row(table, reach_mm: float = REACH_MM) -> int:
     """The first image row (from the top) whose floor, straight ahead, is no farther than reach_mm."""
-    for v in range(searchbox.HEIGHT):
-        if table.trans2real2(searchbox.WIDTH / 2, v, 0)[0] <= reach_mm:
-            return v
-    return searchbox.HEIGHT
+    return table.row_ahead(reach_mm, searchbox.WIDTH, searchbox.HEIGHT)
 
 
 def CountLineNum(binary: np.ndarray, first_row: int = 0, thickness=None) -> int:

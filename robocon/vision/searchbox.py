@@ -33,6 +33,8 @@ A run filter over every row is a numpy job: the runs of a whole image come out o
 ``np.diff`` of the padded mask, and a set of runs is painted back with one cumulative sum.
 """
 
+from functools import lru_cache
+
 import cv2
 import numpy as np
 
@@ -64,12 +66,16 @@ def thresh(s: np.ndarray, level: int = THRESH) -> np.ndarray:
     return np.where(s >= level, BLACK, WHITE).astype(np.uint8)
 
 
+@lru_cache(maxsize=64)
 def row_thresholds(near: float, far: float, height: int = HEIGHT) -> np.ndarray:
     """The threshold of each image row: FAR at row 0 (the top, far away), NEAR at the bottom
-    (an image of one row is all bottom)."""
+    (an image of one row is all bottom). Read-only: the table's few pairs are cached."""
     if height == 1:
-        return np.full(1, float(near))
-    return far + (near - far) * np.arange(height) / (height - 1)
+        out = np.full(1, float(near))
+    else:
+        out = far + (near - far) * np.arange(height) / (height - 1)
+    out.setflags(write=False)
+    return out
 
 
 def XErode(width, height, s, NEAR_GEZI, FAR_GEZI):
@@ -165,7 +171,11 @@ def paint(shape, rows, starts, ends) -> np.ndarray:
 
 
 def _filter_runs(s: np.ndarray, thr_by_row: np.ndarray, what: str, axis: int) -> np.ndarray:
-    black = s == BLACK
+    """One run filter. ``s`` is the thesis's binary image (uint8, the target black), or a bool
+    mask of the target (FindBlock passes masks between its steps and makes images only for
+    ``stages``); the result is of the same kind."""
+    image = s.dtype != bool
+    black = (s == BLACK) if image else s
     m = black if axis == 1 else black.T  # work along rows of m
     if what == "gap":
         gaps = ~m
@@ -183,11 +193,16 @@ def _filter_runs(s: np.ndarray, thr_by_row: np.ndarray, what: str, axis: int) ->
         out = paint(m.shape, rows[keep], a[keep], b[keep])
     if axis == 0:
         out = out.T
-    return np.where(out, BLACK, WHITE).astype(np.uint8)
+    return _image(out) if image else out
+
+
+def _image(mask: np.ndarray) -> np.ndarray:
+    """A target mask as the thesis's binary image: the target black."""
+    return np.where(mask, BLACK, WHITE).astype(np.uint8)
 
 
 def _widest(s: np.ndarray, axis: int):
-    m = s == BLACK
+    m = (s == BLACK) if s.dtype != bool else s
     if axis == 0:
         m = m.T
     rows, a, b = runs(m)
@@ -219,17 +234,17 @@ def FindBlock(frame: np.ndarray, table, stages: dict | None = None):
     src = cvResize(frame)
     hsv = cvCvtColor_HSV2BGR(src)
     _h, s, v = cvCvtPixToPlane(hsv)
-    b = thresh(_target_plane(s, v))
+    b = _target_plane(s, v) >= THRESH  # thresh, as the mask of its black pixels
     keep = stages is not None
     if keep:
-        stages.update(cvResize=src, cvCvtColor=hsv, s=s, thresh=b)
+        stages.update(cvResize=src, cvCvtColor=hsv, s=s, thresh=_image(b))
     gx, gy, fk = table.gezi_x, table.gezi_y, table.fangkuai
     for name, fn, (near, far) in (("XErode", XErode, gx), ("YErode", YErode, gy), ("XCombine", XCombine, gx),
                                   ("YCombine", YCombine, gy), ("XLongErode", XLongErode, fk),
                                   ("YLongErode", YLongErode, fk)):
         b = fn(WIDTH, HEIGHT, b, near, far)
         if keep:
-            stages[name] = b
+            stages[name] = _image(b)
     point = Judge(x_serch(b), y_serch(b), table.min_px)
     if keep:
         stages["judge"] = point
