@@ -454,7 +454,8 @@ def build_parser() -> argparse.ArgumentParser:
         "virtual time, joined by emulated byte links, driving a pymunk chassis.",
         epilog="examples:\n  robocon match --duration 10\n  robocon settings world.gyro\n"
         "  robocon capture show out/capture.rbcap --link nav_ssp\n"
-        "  robocon replay out/capture.rbcap --board nav\n  robocon field --png out/field.png\n\n" + EXIT_HELP,
+        "  robocon replay out/capture.rbcap --board nav\n  robocon field --png out/field.png\n"
+        "  robocon vision --pose 2000,-3000,0 --block 3250,-2900 --out out/vision\n\n" + EXIT_HELP,
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     from robocon import __version__
