@@ -376,7 +376,8 @@ def _add_vision(sub):
                  "the vision laptop's searches on it (the white block, 7.2.1; the obstacles, 7.2.2; the "
                  "lines ahead, 7.2.3), and write the frame, each stage's image (as Fig. 7.3, 7.5 and 7.7 "
                  "show them), the results drawn on the frame and result.json (robot coordinates: x ahead "
-                 "of the rotation centre, y to the left, mm).",
+                 "of the rotation centre, y to the left, mm), and print the RESULT packet the laptop "
+                 "would send the main board (3.6.3, 0xFF ...), decoded.",
                  "example: robocon vision --pose 2250,-3250,0 --block 3400,-3200 --out out/vision")
     p.add_argument("--pose", required=True, help="the robot's rotation centre and heading: X,Y,DEG (mm, degrees)")
     p.add_argument("--block", action="append", default=[], metavar="X,Y",
@@ -410,6 +411,9 @@ def _cmd_vision(args) -> int:
     obstacles = ", ".join(f"({o['x_mm']:.0f}, {o['y_mm']:.0f})" for o in result["obstacles"]) or "none"
     print(f"vision: {line}; obstacles at {obstacles}; {result['lines']} lines ahead; "
           f"wrote {args.out}/result.json and {len(result['files'])} images")
+    d = result["packet"]["decoded"]
+    print(f"packet: {result['packet']['bytes']}  ({d['type']}: block {d['block']}, lines {d['lines']}, "
+          f"obstacles {d['obstacles']})")
     return EXIT_OK
 
 

@@ -18,6 +18,7 @@ import cv2
 import numpy as np
 
 from robocon.field.world import World
+from robocon.protocols import vision as packets
 from robocon.vision import avoid, calibration, localize, searchbox
 
 STAGES = ("cvResize", "cvCvtColor", "s", "thresh", "XErode", "YErode", "XCombine", "YCombine",
@@ -89,5 +90,21 @@ def view(pose, blocks, seed: int, out: Path, t_s: float = 0.0) -> dict:
     cv2.imwrite(str(out / "result.png"), marked)
     files["result"] = "result.png"
     result["files"] = files
+    block = (round(found[0]), round(found[1])) if found is not None else None
+    packet = packets.encode(packets.TYPE_RESULT, packets.result_payload(
+        block, lines, [(round(o["x_mm"]), round(o["y_mm"])) for o in obstacles]))
+    result["packet"] = {"bytes": packet.hex(" "), "decoded": _decoded(packet)}
     (out / "result.json").write_text(json.dumps(result, indent=1) + "\n")
     return result
+
+
+def _decoded(packet: bytes) -> dict:
+    """The RESULT packet as the main board's parser reads it back (protocols/vision.py)."""
+    parser = packets.Parser()
+    got = None
+    for byte in packet:
+        got = parser.feed(byte) or got
+    ptype, payload = got
+    fields = packets.parse_result(payload)
+    return {"type": packets.TYPE_NAMES[ptype], "block": list(fields["block"]) if fields["block"] else None,
+            "lines": fields["lines"], "obstacles": [list(o) for o in fields["obstacles"]]}

@@ -15,7 +15,14 @@ def test_vision_writes_the_frame_every_stage_and_the_block_it_found(tmp_path, ca
     for name in result["files"].values():
         assert (out / name).stat().st_size > 0
     assert {"01_cvResize.png", "04_thresh.png", "10_YLongErode.png", "result.png"} <= set(result["files"].values())
-    assert "block at x" in capsys.readouterr().out
+    out = capsys.readouterr().out
+    assert "block at x" in out and "packet: ff 01" in out
+    # the RESULT packet (3.6.3) the laptop would send, read back by the main board's parser
+    decoded = result["packet"]["decoded"]
+    assert decoded["type"] == "RESULT" and decoded["lines"] == result["lines"]
+    assert decoded["block"] == [round(result["block"]["x_mm"]), round(result["block"]["y_mm"])]
+    assert decoded["obstacles"] == [[round(o["x_mm"]), round(o["y_mm"])] for o in result["obstacles"]]
+    assert result["packet"]["bytes"].startswith("ff 01 ")
 
 
 def test_vision_bad_input_is_one_line_and_exit_2(tmp_path, capsys):
