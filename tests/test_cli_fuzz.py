@@ -249,6 +249,24 @@ def test_any_words(tmp_path_factory, capsys, monkeypatch, argv):
     assert code in (cli.EXIT_OK, cli.EXIT_BAD_INPUT)
 
 
+_COORDS = ["2000,-3000,0", "2000,-3000", "1e9,0,0", "nan,0,0", "0,0,0", "8000,4750,359", "2000,-3000,1e300",
+           "3250,-2900", "3250,-2900,1", ",", "1,2,3,4", "-0,-0,-0"]
+
+
+@examples(25)
+@given(pairs=st.lists(st.one_of(_option("--pose", _COORDS), _option("--block", _COORDS),
+                                _option("--seed", ["0", "-1", "7", "1e3"]),
+                                _option("--time-s", ["0", "5.25", "-1", "nan", "1e300", "3600", "3601"]),
+                                st.tuples(st.sampled_from(["--bogus", "extra"]))), max_size=5))
+def test_vision_arguments(tmp_path_factory, capsys, pairs):
+    """`robocon vision` on generated arguments: the frame and the search, or one line and exit 2."""
+    out = tmp_path_factory.mktemp("vision") / "v"
+    code, err = run(["vision", *_flat(pairs), "--out", str(out)], capsys)
+    assert code in (cli.EXIT_OK, cli.EXIT_BAD_INPUT), err
+    if code == cli.EXIT_OK:
+        assert (out / "result.json").exists()
+
+
 # -- the issue's cases (issue 7, section 4) and the fuzzers' findings ---------------------
 
 
