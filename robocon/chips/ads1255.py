@@ -52,7 +52,7 @@ from collections import deque
 
 from robocon.chips.core import FirmwareFault
 from robocon.chips.spi_shift import reverse_bits
-from robocon.units import US, S
+from robocon.units import US, S, signed
 
 FCLKIN_HZ = 7_680_000
 VREF = 2.5
@@ -194,7 +194,7 @@ class Ads1255:
     def _ofc(self) -> int:
         """OFC as the signed 24-bit offset it is."""
         ofc = self._reg24(OFC0)
-        return ofc - (1 << 24) if ofc & 0x800000 else ofc
+        return signed(ofc, 24)
 
     def _convert(self, cal) -> None:
         raw = self._raw(self._mean())

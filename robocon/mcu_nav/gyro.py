@@ -37,6 +37,7 @@ from robocon.mcu_nav.pins import ADC_CS, GYRO_READY
 from robocon.mcu_nav.spi0 import Spi0Transfer
 from robocon.protocols import gyro_frame
 from robocon.settings import Section
+from robocon.units import signed
 
 # ADS1255 (datasheet SBAS288): commands, registers and the data-rate code we use
 CMD_WREG = 0x50
@@ -195,7 +196,7 @@ class GyroFirmware:
         b1 = yield from Spi0Transfer(self.r, 0)
         b0 = yield from Spi0Transfer(self.r, 0)
         code = (b2 << 16) | (b1 << 8) | b0
-        return code - (1 << 24) if code & 0x800000 else code
+        return signed(code, 24)
 
     def Integrate(self, code: int) -> None:
         volts = code * ADC_VREF_SPAN_V / ADC_FULL_SCALE

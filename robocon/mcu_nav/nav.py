@@ -54,7 +54,7 @@ from robocon.mcu_nav.pins import (
 from robocon.mcu_main.startup import PCLK_HZ, TargetResetInit
 from robocon.mcu_nav.spi0 import Spi0Transfer
 from robocon.protocols import gyro_frame, motor_box, nav_frame
-from robocon.units import S
+from robocon.units import S, signed
 
 LOOP_PERIOD_S = 0.005  # 4.2.1: "5ms 一次循环"
 T0_MR0 = round(PCLK_HZ * LOOP_PERIOD_S) - 1  # reset on MR0: period (MR0+1)/PCLK
@@ -100,10 +100,6 @@ def _pwm_match(mm_s: int) -> int:
     """PWMMRn for a wheel speed: 50 % is stop, linear to the box's full scale
     (protocols/motor_box.py), kept inside the period so that the line always has edges."""
     return min(PWM_TICKS - 1, max(1, round(motor_box.duty_from_speed(mm_s) * PWM_TICKS)))
-
-
-def _int16(value: int) -> int:
-    return value - 0x10000 if value & 0x8000 else value
 
 
 class NavFirmware:
@@ -239,7 +235,7 @@ class NavFirmware:
         for _ in range(4):
             raw.append((yield from Spi0Transfer(self.r, 0)))
         r.IO0SET = ENCODER_SSEL
-        return _int16((raw[0] << 8) | raw[1]), _int16((raw[2] << 8) | raw[3])
+        return signed((raw[0] << 8) | raw[1], 16), signed((raw[2] << 8) | raw[3], 16)
 
     def ReadEncoders(self):
         left, right = yield from self.LatchEncoders()

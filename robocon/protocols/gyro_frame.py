@@ -10,6 +10,8 @@ clocks the four out (sending IDLE words):
     word 3      16-bit sum of words 0..2
 """
 
+from robocon.units import signed
+
 HEADER = 0x5AA5
 HEADER_ZEROING = 0x5AA4
 WORDS = 4
@@ -36,7 +38,7 @@ def decode(words) -> int | None:
     if header(words) != HEADER:
         return None
     value = (words[1] << 16) | words[2]
-    return value - (1 << 32) if value & 0x80000000 else value
+    return signed(value, 32)
 
 
 def zeroing(words) -> bool:

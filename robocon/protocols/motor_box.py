@@ -34,6 +34,8 @@ A slave whose FIFO ran dry repeats its last word (bus/spi.py UNLOADED): four equ
 never decode, whatever the word.
 """
 
+from robocon.units import signed
+
 BAUD = 9600
 ADDR_LEFT = 1
 ADDR_RIGHT = 2
@@ -108,12 +110,9 @@ def decode_frame(words) -> tuple[int, int, int] | None:
     w = list(words[:FRAME_WORDS])
     if w[0] & 0xFF00 != FRAME_HEADER or sum(w[:3]) & 0xFFFF != w[3]:
         return None
-    return w[0] & 0xFF, _int16(w[1]), _int16(w[2])
+    return w[0] & 0xFF, signed(w[1], 16), signed(w[2], 16)
 
 
 def _clamp16(v) -> int:
     return max(-0x8000, min(0x7FFF, int(v)))
 
-
-def _int16(v: int) -> int:
-    return v - 0x10000 if v & 0x8000 else v

@@ -9,6 +9,8 @@ Eight 16-bit SSP frames, exactly one SSP FIFO's worth (UM10120: 8 frames):
     word 7      16-bit sum of words 0..6
 """
 
+from robocon.units import signed
+
 HEADER = 0xA55A
 HEADER_ZEROING = 0xA55B
 WORDS = 8
@@ -23,7 +25,7 @@ def _split(value: int) -> tuple[int, int]:
 
 def _join(hi: int, lo: int) -> int:
     value = (hi << 16) | lo
-    return value - (1 << 32) if value & 0x80000000 else value
+    return signed(value, 32)
 
 
 def encode(angle: int, mileage_left: int, mileage_right: int, zeroing: bool = False) -> list[int]:
