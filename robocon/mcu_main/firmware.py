@@ -52,7 +52,7 @@ class MainFirmware:
     OPTIONS = OPTIONS
     #: what the build puts in this board's ROM (sim/rom.py): the start mark, the white
     #: lines and the fibre triangle it localises by (4.3), the route it drives (pFixedPath)
-    ROM_PARTS = ("start_pose", "lines", "fibre", "route", "pillars", "contact")
+    ROM_PARTS = ("start_pose", "lines", "fibre", "route", "pillars", "contact", "chassis")
 
     def __init__(self, chip, rom=None):
         self.r = chip.regs
@@ -72,7 +72,10 @@ class MainFirmware:
         self.motor = motor_link.MotorLink(self.r, build)
         self.control_period_s = self.motor.control_period_s
         # pFixedPath: the route in ROM (no route: the robot stands still), its PIDs at that period
-        self.motion = RouteRunner(rom.get("route", []), options=build, tracking=build, period_s=self.control_period_s)
+        # its segments steer with the chassis's track from ROM (the wheel difference of a turn)
+        tracking = {**build, "drive_track_mm": rom["chassis"]["drive_track_mm"]} if "chassis" in rom else build
+        self.motion = RouteRunner(rom.get("route", []), options=build, tracking=tracking,
+                                  period_s=self.control_period_s)
         self.replies = {}
         self.timeouts = 0
         self.nav_frames = 0

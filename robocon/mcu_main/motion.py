@@ -56,9 +56,14 @@ from robocon.settings import Above, Section
 #: The firmware's unit of angle in tracking, per degree: 0.1 deg (Appendix D's TurnAngle(-900)).
 ANGLE_UNITS_PER_DEG = 10.0
 
-#: The firmware's calibration copy of the chassis drive track (world: field/chassis.py
-#: CHASSIS_DEFAULTS["drive_track_mm"] = 500 mm); the firmware cannot read the world's.
+#: The drive track a segment steers with when its options carry none (``drive_track_mm``):
+#: the unit tests' unicycle. A match's comes from the main board's ROM (sim/rom.py "chassis":
+#: the world's nominal chassis, as the team measured theirs).
 DRIVE_TRACK_MM = 500.0
+
+
+def _track(o: dict) -> float:
+    return o.get("drive_track_mm", DRIVE_TRACK_MM)
 
 OPTIONS = Section("", {
     "k_theta": (3.0, "mm/(0.1 deg)", "5.2.2: k = 3, found by test, on the firmware's angles in 0.1 deg "
@@ -128,7 +133,7 @@ class TurnAngle:
             return 0, 0
         self.rate_now = min(self.rate, o["turn_gain_per_s"] * abs(err), self.rate_now + o["turn_accel_deg_s2"] * period_s)
         self.rate_now = max(self.rate_now, o["turn_creep_deg_s"])
-        diff = radians(self.rate_now) * DRIVE_TRACK_MM  # right - left, mm/s
+        diff = radians(self.rate_now) * _track(o)  # right - left, mm/s
         if err < 0:
             diff = -diff
         return round(-diff / 2), round(diff / 2)
@@ -276,6 +281,6 @@ class GoArc(_Track):
         to_go = abs(self.delta) - self.swept
         ramp = max(0.0, min(1.0, self.swept / ramp_deg, to_go / ramp_deg)) if ramp_deg > 0 else 1.0
         u = self.steer.PIDControl(self.e, round(v))
-        diff = self.s * ramp * v * DRIVE_TRACK_MM / self.radius + u  # right - left
+        diff = self.s * ramp * v * _track(self.o) / self.radius + u  # right - left
         return round(v - diff / 2), round(v + diff / 2)
 

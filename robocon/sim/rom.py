@@ -14,7 +14,7 @@ user's ``--set``).
 
 Every board's ROM holds its build options (``build``, the run's settings for that
 board: sim/settings.py); the main board's holds the start pose, the lines, its fibre
-triangle and the route. The capture header records each ROM and its fingerprint
+triangle, the route, the pillars and its chassis's track. The capture header records each ROM and its fingerprint
 (sha256 of its canonical JSON), so a replay can tell a changed field file or scenario.
 """
 
@@ -97,6 +97,9 @@ def parts(field, scenario: dict, start_pose, resolved) -> dict:
         "pillars": [{"shape": o.shape, "center": list(o.center), "size": list(o.size), "radius": o.radius}
                     for o in contact.pillars(field, resolved.world["contact"])],
         "contact": {"reach_mm": contact.reach_mm(resolved.world)},
+        # the chassis as the team measured it: its nominal track (the as-built one differs by
+        # world.chassis errors the firmware cannot know), for the wheel differences of 5.2.3
+        "chassis": {"drive_track_mm": float(resolved.world["chassis"]["drive_track_mm"])},
     }
 
 

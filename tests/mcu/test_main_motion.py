@@ -30,3 +30,28 @@ def test_a_2_m_line_waits_then_steers_a_robot_left_of_it_back_to_the_right():
     assert left > right and runner.path_error_mm == 100.0  # clockwise, towards the line
     fls.x, fls.y = 1996.0, 0.0  # within done_mm = 5 of the end
     assert runner.step(0.02, fls.pose(), fls.last_len) == (0, 0) and runner.state == "done"
+
+
+def test_the_main_board_steers_its_arcs_with_the_chassis_track_its_rom_holds(tmp_path):
+    """The track is ROM data (sim/rom.py "chassis", the world's nominal chassis): a match with a
+    600 mm track records it in the main board's ROM, and the board's arcs steer with it. On the
+    circle of an R 1000 left arc, heading along the tangent (e = 0), mid-arc the wheel difference
+    is the feed-forward v x track / R: 1000 x 600 / 1000 = 600 mm/s (left 700, right 1300); with
+    the unit tests' 500 it would be 500 (750 / 1250)."""
+    from math import cos, radians, sin
+
+    from robocon.bus.capture import CaptureReader
+    from robocon.sim.harness import BoardHarness
+    from robocon.sim.match import MatchConfig, run_match
+
+    run_match(MatchConfig(duration_s=0.002, mode="inprocess", out=str(tmp_path),
+                          settings={"world.chassis.drive_track_mm": 600.0}))
+    rom = CaptureReader(tmp_path / "capture.rbcap").header["rom"]["main"]
+    assert rom["chassis"] == {"drive_track_mm": 600.0}
+    arc = {"kind": "arc", "start": [0, 0], "end": [1000, 1000], "centre": [0, 1000], "delta_deg": 90,
+           "radius_mm": 1000.0, "v_start_mm_s": 1000, "v_max_mm_s": 1000, "v_end_mm_s": 1000}
+    h = BoardHarness("main", rom={**rom, "route": [arc]})
+    runner = h.firmware.motion
+    segment = runner.build(0, 1000.0)
+    phi = radians(-90 + 45)
+    assert segment.step((1000 * cos(phi), 1000 + 1000 * sin(phi), 45.0)) == (700, 1300)
