@@ -34,15 +34,32 @@ def stored(obj, attr: str, mask: int) -> tuple:
     return (lambda: getattr(obj, attr), lambda v: setattr(obj, attr, v & mask))
 
 
-def build_register_file(chip_name: str, tables: list[dict]) -> object:
-    """Return an object whose attributes are the registers of all ``tables``."""
+def _counted(write, writes: list):
+    def setter(_self, v):
+        writes[0] += 1
+        write(v)
+
+    return setter
+
+
+def build_register_file(chip_name: str, tables: list[dict], writes: list | None = None) -> object:
+    """Return an object whose attributes are the registers of all ``tables``.
+
+    With ``writes`` (a one-element list), every register write adds one to ``writes[0]``
+    before its side effects: a peripheral that must see two writes on consecutive bus
+    cycles (the LPC213x PLL feed) compares the count."""
     namespace: dict[str, object] = {"__slots__": ()}
     for table in tables:
         for name, (read, write) in table.items():
             if name in namespace:
                 raise ValueError(f"{chip_name}: register {name} defined twice")
             getter = (lambda _self, _r=read: _r()) if read else _wo(name)
-            setter = (lambda _self, v, _w=write: _w(v)) if write else _ro(name)
+            if not write:
+                setter = _ro(name)
+            elif writes is not None:
+                setter = _counted(write, writes)
+            else:
+                setter = lambda _self, v, _w=write: _w(v)  # noqa: E731
             namespace[name] = property(getter, setter)
     cls = type(f"{chip_name}Registers", (), namespace)
     return cls()

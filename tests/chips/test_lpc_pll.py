@@ -59,7 +59,7 @@ def test_pll_settings_apply_only_at_a_valid_feed():
 
 def test_a_feed_split_by_time_or_by_another_write_feeds_nothing():
     """UM10120: the two feed writes on consecutive VPB cycles, else the change does not take."""
-    for between in ("wait", "vpbdiv", "pllcon"):
+    for between in ("wait", "vpbdiv", "pllcon", "gpio", "uart"):
         chip = Lpc2131("t")
         r, mcu = chip.regs, chip.mcu
         r.PLLCFG = 0x23
@@ -69,12 +69,53 @@ def test_a_feed_split_by_time_or_by_another_write_feeds_nothing():
             mcu.run_until(1 * MS)
         elif between == "vpbdiv":
             r.VPBDIV = 1
+        elif between == "gpio":
+            r.IO0SET = 1 << 7  # any other register write: not consecutive VPB cycles
+        elif between == "uart":
+            r.U0SCR = 0x5A
         else:
             r.PLLCON = 1
         r.PLLFEED = 0x55
         assert not r.PLLSTAT & 0x400, between
         _feed(r)  # the whole sequence at once still works
         assert r.PLLSTAT & 0x400, between
+
+
+def test_a_feed_split_by_a_yield_feeds_nothing_as_an_interrupt_comes_between():
+    """UM10120: consecutive VPB cycles "implies that interrupts must be disabled for the duration
+    of the PLL feed operation". With an interrupt pending (the VIC's software interrupt on
+    channel 4), a firmware that yields between the 0xAA and the 0x55, even for no time, has the
+    handler run there and the feed is void; written together, the handler runs after the 0x55
+    and the feed takes."""
+    for split in (True, False):
+        chip = Lpc2131("t")
+        r, mcu = chip.regs, chip.mcu
+        order = []
+
+        def handler():
+            order.append("irq")
+            r.VICSoftIntClear = 1 << 4
+            r.VICVectAddr = 0
+
+        def firmware():
+            r.PLLCFG = 0x23
+            r.PLLCON = 1
+            r.VICVectAddr0 = handler
+            r.VICVectCntl0 = 0x20 | 4
+            r.VICIntEnable = 1 << 4
+            r.VICSoftInt = 1 << 4  # pending from here: the core takes it at its next chance
+            r.PLLFEED = 0xAA
+            order.append("aa")
+            if split:
+                yield 0
+            r.PLLFEED = 0x55
+            order.append("55")
+            yield 1 * MS
+
+        mcu.start(firmware())
+        mcu.run_until(2 * MS)
+        assert order == (["aa", "irq", "55"] if split else ["aa", "55", "irq"]), split
+        assert bool(r.PLLSTAT & 0x400) is not split, split
 
 
 def test_connect_needs_a_locked_pll_then_cclk_is_m_times_fosc():

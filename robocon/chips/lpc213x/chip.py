@@ -53,7 +53,8 @@ class Lpc213x:
         self.name = name
         self.on_reset = None
         self.mcu = mcu = Mcu(name)
-        self.sysctl = SystemControl(name, fosc_hz, self._clock_changed, lambda: mcu.now)
+        writes = [0]  # every register write (registers.py): the PLL feed's two must be consecutive
+        self.sysctl = SystemControl(name, fosc_hz, self._clock_changed, lambda: (mcu.now, mcu.steps, writes[0]))
         pclk = self.sysctl.pclk
         self.pinsel = PinConnect()
         self.vic = v = Vic(mcu)
@@ -91,6 +92,7 @@ class Lpc213x:
                 self.pwm.registers(),
                 self.wdt.registers(),
             ],
+            writes,
         )
 
     @property

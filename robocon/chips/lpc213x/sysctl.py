@@ -7,8 +7,10 @@ After reset the PLL is off and unconnected, CCLK is the crystal's Fosc and VPBDI
 PLLCFG (MSEL = M - 1 in bits 4:0, PSEL in bits 6:5
 for P = 1, 2, 4, 8) and PLLCON = PLLE, feed (0xAA then 0x55: PLLCON and PLLCFG
 take effect only at a valid feed, whose two writes UM10120 wants on consecutive VPB
-cycles: the 0x55 at the same instant as the 0xAA and no PLLCON, PLLCFG or VPBDIV
-write between, else the feed is void), wait for PLOCK in PLLSTAT, then PLLCON = PLLE |
+cycles, "which implies that interrupts must be disabled": the 0x55 the very next register
+write of the chip after the 0xAA and in the same firmware step (no yield between, so no
+interrupt handler between), else the feed is void; register reads between are not counted,
+a leniency of the model), wait for PLOCK in PLLSTAT, then PLLCON = PLLE |
 PLLC and feed again: from then on CCLK = M x Fosc. The current controlled
 oscillator runs at Fcco = CCLK x 2 x P, which must lie in 156..320 MHz, and CCLK must
 lie in 10..60 MHz ("PLL frequency calculation"); connecting a PLL outside those ranges is a
@@ -57,9 +59,9 @@ class SystemControl:
         "vpbdiv",
     )
 
-    def __init__(self, name: str, fosc_hz: int, on_clock=None, now=lambda: 0):
+    def __init__(self, name: str, fosc_hz: int, on_clock=None, now=lambda: (0, 0, 0)):
         self.name = name
-        self.now = now  # the board's virtual time: the feed's two writes must come together
+        self.now = now  # (virtual time, firmware steps, register writes): the feed's two writes must be consecutive
         self.fosc = int(fosc_hz)
         self.on_clock = on_clock
         self.pllcon = self.pllcfg = 0  # as written
@@ -77,9 +79,10 @@ class SystemControl:
     def _feed(self, v):
         v &= 0xFF
         if v == FEED_1:
-            self._aa = self.now()  # the time of the 0xAA write
+            self._aa = self.now()  # the time, the step and the write count of the 0xAA
             return
-        if self._aa is not False and self._aa == self.now() and v == FEED_2:
+        t, steps, writes = self.now()
+        if self._aa is not False and self._aa == (t, steps, writes - 1) and v == FEED_2:
             was_locked = self._locked()
             if self._connected and self.pllcfg != self._cfg and self.pllcon & PLLC:
                 raise FirmwareFault(f"{self.name}: PLLCFG changed at a feed while the PLL is connected "
