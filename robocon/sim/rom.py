@@ -97,8 +97,8 @@ def parts(field, scenario: dict, start_pose, resolved) -> dict:
         "pillars": [{"shape": o.shape, "center": list(o.center), "size": list(o.size), "radius": o.radius}
                     for o in contact.pillars(field, resolved.world["contact"])],
         "contact": {"reach_mm": contact.reach_mm(resolved.world)},
-        # the chassis as the team measured it: its nominal track (the as-built one differs by
-        # world.chassis errors the firmware cannot know), for the wheel differences of 5.2.3
+        # the chassis as the team measured it: the driven wheels' track (no as-built error today;
+        # the seed's track error is the measuring wheels'), for the wheel differences of 5.2.3
         "chassis": {"drive_track_mm": float(resolved.world["chassis"]["drive_track_mm"])},
     }
 

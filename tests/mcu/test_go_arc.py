@@ -51,7 +51,7 @@ def test_feed_forward_difference_ramps_in_and_is_v_track_over_r_mid_arc():
     # on the circle, heading along the tangent: e = 0, so only the feed-forward: v * track / R
     # = 1000 * 500 / 1000 = 500 mm/s mid-arc (left 750, right 1250 turning left); at 5 deg round,
     # half the 10 deg ramp: 250 (875 / 1125); at the very start nothing (1000 / 1000)
-    assert DRIVE_TRACK_MM == 500.0  # the firmware's copy of field/chassis.py drive_track_mm
+    assert DRIVE_TRACK_MM == 500.0  # the unit tests' track (a match's comes from the main board's ROM)
     for swept, wheels in ((45, (750, 1250)), (5, (875, 1125)), (0, (1000, 1000))):
         phi = radians(-90 + swept)
         p = (R * cos(phi), R + R * sin(phi))

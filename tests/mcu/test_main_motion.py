@@ -1,4 +1,5 @@
-"""What firmware.py calls: ``RouteRunner(rom["route"], options=build, tracking=build)`` and,
+"""What firmware.py calls: ``RouteRunner(rom["route"], options=build, tracking=...)`` (the build
+options and the ROM's chassis track) and,
 every 20 ms, ``step(CONTROL_PERIOD_S, fls.pose(), fls.last_len)``: the route runner on the
 joined build options and the FLS, as the main board runs it."""
 
@@ -55,3 +56,7 @@ def test_the_main_board_steers_its_arcs_with_the_chassis_track_its_rom_holds(tmp
     segment = runner.build(0, 1000.0)
     phi = radians(-90 + 45)
     assert segment.step((1000 * cos(phi), 1000 + 1000 * sin(phi), 45.0)) == (700, 1300)
+    # and a turn in place: its first period asks min(180, 3 x 90, 720 x 0.02 = 14.4) deg/s, a wheel
+    # difference of 14.4 pi / 180 x 600 = 150.8 mm/s (with 500: 125.7, +-63): +-75 each wheel
+    turn = BoardHarness("main", rom={**rom, "route": [{"kind": "turn", "heading_deg": 90.0}]}).firmware.motion
+    assert turn.build(0, 0.0).step((0.0, 0.0, 0.0)) == (-75, 75)
