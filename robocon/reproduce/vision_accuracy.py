@@ -61,11 +61,16 @@ def _in_view(world: World, pose, bx: float, by: float) -> bool:
                 and (uv[:, 1] >= 0).all() and (uv[:, 1] < h).all())
 
 
-def _place(rng, pose):
-    ahead = rng.uniform(*AHEAD_MM)
-    left = rng.uniform(-ACROSS_MM, ACROSS_MM)
+def _world_point(pose, ahead: float, left: float) -> tuple[float, float]:
+    """The world point ``ahead`` mm in front of and ``left`` mm left of a robot at pose (x, y, deg)."""
     c, s = cos(radians(pose[2])), sin(radians(pose[2]))
-    return ahead, left, (pose[0] + ahead * c - left * s, pose[1] + ahead * s + left * c)
+    return pose[0] + ahead * c - left * s, pose[1] + ahead * s + left * c
+
+
+def _place(rng, pose, ahead_mm=AHEAD_MM):
+    ahead = rng.uniform(*ahead_mm)
+    left = rng.uniform(-ACROSS_MM, ACROSS_MM)
+    return ahead, left, _world_point(pose, ahead, left)
 
 
 def measure(runs: int, seed: int) -> tuple[list[dict], list[dict]]:
@@ -100,9 +105,7 @@ def measure(runs: int, seed: int) -> tuple[list[dict], list[dict]]:
         pose = POSES[i % len(POSES)]
         poses = {"robot": pose}
         for name in others:  # each robot of the others somewhere in front of ours, 1 to 3 m off
-            ahead, left = rng.uniform(*OTHERS_AHEAD_MM), rng.uniform(-ACROSS_MM, ACROSS_MM)
-            c, s = cos(radians(pose[2])), sin(radians(pose[2]))
-            ox, oy = pose[0] + ahead * c - left * s, pose[1] + ahead * s + left * c
+            _ahead, _left, (ox, oy) = _place(rng, pose, OTHERS_AHEAD_MM)
             poses[name] = (ox, oy, float(rng.uniform(-180.0, 180.0)))
         crowd.pose(poses, _park(crowd))
         t_ns = round(rng.uniform(0.0, LIGHT_SPAN_S) * 1e9)

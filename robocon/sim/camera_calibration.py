@@ -72,10 +72,7 @@ def _to_robot(px, py, rx, ry):
     return px - rx, py - ry
 
 
-def _line_mask(frame) -> np.ndarray:
-    """The program's target pixels (its thresh, as a bool mask)."""
-    _h, s, v = searchbox.cvCvtPixToPlane(searchbox.cvCvtColor_HSV2BGR(searchbox.cvResize(frame)))
-    return searchbox.thresh(searchbox._target_plane(s, v)) == searchbox.BLACK
+_line_mask = searchbox.TargetMask  # the program's target pixels: the white lines on a bare field
 
 
 def _centroid(mask, guess, half=CENTROID_HALF_PX, rounds=5):
@@ -97,9 +94,7 @@ def _crossings_in_view(world: World, R, C):
     """((x, y), its program pixel) of every crossing of the grid in the frame."""
     f = world.field
     grid = np.array([(gx, gy, 0.0) for gx in f.x_lines for gy in f.y_lines])
-    cam = world.camera
-    scale = searchbox.WIDTH / cam.size[0]
-    uv = cam.project(grid, R, C) * scale + (scale - 1) / 2  # cv2.resize's pixel centres
+    uv = _program_uv(world, R, C, grid)
     ok = np.all(np.isfinite(uv), axis=1)
     ok[ok] &= (uv[ok, 0] >= 0) & (uv[ok, 0] < searchbox.WIDTH) & (uv[ok, 1] >= 0) & (uv[ok, 1] < searchbox.HEIGHT)
     return [((float(x), float(y)), uv[i]) for i, (x, y, _z) in enumerate(grid) if ok[i]]
@@ -138,12 +133,16 @@ def _line_widths(world: World, R, C, mask, rx: float, ry: float):
     return across, down
 
 
+def _program_uv(world: World, R, C, pts) -> np.ndarray:
+    """The program's (WIDTH x HEIGHT) pixels of world points (N, 3); NaN behind the camera."""
+    cam = world.camera
+    scale = searchbox.WIDTH / cam.size[0]
+    return cam.project(pts, R, C) * scale + (scale - 1) / 2  # cv2.resize's pixel centres
+
+
 def _pixels(world: World, R, C, pts) -> np.ndarray:
     """The program's pixels of world points, those in front of the camera."""
-    cam = world.camera
-    uv = cam.project(pts, R, C)
-    scale = searchbox.WIDTH / cam.size[0]
-    uv = uv * scale + (scale - 1) / 2
+    uv = _program_uv(world, R, C, pts)
     return uv[np.all(np.isfinite(uv), axis=1)]
 
 

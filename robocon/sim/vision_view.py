@@ -82,7 +82,7 @@ def view(pose, blocks, seed: int, out: Path, t_s: float = 0.0) -> dict:
             nearest = min(truth, key=lambda p: hypot(p[0] - found[0], p[1] - found[1]))
             result["block"]["truth_mm"] = [round(nearest[0], 1), round(nearest[1], 1)]
             result["block"]["error_mm"] = round(hypot(nearest[0] - found[0], nearest[1] - found[1]), 1)
-    for r, c in zip(*np.nonzero(avoid.detectComplex(stages["cvCanny"], table.data["complex_edges"]))):
+    for r, c in zip(*np.nonzero(stages["cells"])):
         x0, y0 = int(c * avoid.CELL_PX), int(r * avoid.CELL_PX)
         cv2.rectangle(marked, (x0, y0), (x0 + avoid.CELL_PX - 1, y0 + avoid.CELL_PX - 1), (0, 160, 255), 1)
     cv2.putText(marked, f"lines ahead: {lines}", (4, frame.shape[0] - 6), cv2.FONT_HERSHEY_SIMPLEX, 0.4,

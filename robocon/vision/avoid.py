@@ -69,13 +69,13 @@ def AvoidCollison(frame: np.ndarray, table, stages: dict | None = None) -> list[
     edge = cvCanny(gray)
     cells = detectComplex(edge, table.data["complex_edges"])
     if stages is not None:
-        stages.update(gray=gray, cvCanny=edge, detectComplex=_cell_image(cells, edge.shape))
+        stages.update(gray=gray, cvCanny=edge, detectComplex=_cell_image(cells, edge.shape), cells=cells)
     return localComplex(cells, table, frame.shape[1])
 
 
 def _cell_image(cells: np.ndarray, shape) -> np.ndarray:
     """The complex cells as a black-on-white image of the frame's size (Fig. 7.7 c)."""
     img = np.full(shape, 255, np.uint8)
-    for r, c in zip(*np.nonzero(cells)):
-        img[r * CELL_PX:(r + 1) * CELL_PX, c * CELL_PX:(c + 1) * CELL_PX] = 0
+    big = cells.repeat(CELL_PX, axis=0).repeat(CELL_PX, axis=1)
+    img[: big.shape[0], : big.shape[1]][big] = 0
     return img

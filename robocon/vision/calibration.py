@@ -73,6 +73,13 @@ class ReferenceTable:
 
     def _floor(self, u: float, v: float) -> tuple[float, float]:
         """Linear in the triangle of reference points that holds (u, v) (barycentric)."""
+        k, w = self.triangle_of(u, v)
+        x, y = w @ self.points[self.triangles[k], 2:4]
+        return float(x), float(y)
+
+    def triangle_of(self, u: float, v: float) -> tuple[int, np.ndarray]:
+        """(index, barycentric weights) of the triangle that holds (u, v): all three weights >= 0;
+        outside the table, the triangle it lies least outside."""
         p = self.points
         tri = self.triangles
         a, b, c = p[tri[:, 0], :2], p[tri[:, 1], :2], p[tri[:, 2], :2]
@@ -83,9 +90,7 @@ class ReferenceTable:
         l2 = (v0[:, 0] * d[:, 1] - v0[:, 1] * d[:, 0]) / det
         bary = np.column_stack([1.0 - l1 - l2, l1, l2])
         k = int(np.argmax(bary.min(axis=1)))  # inside: all three >= 0; else the least outside
-        w = bary[k]
-        x, y = w @ p[tri[k], 2:4]
-        return float(x), float(y)
+        return k, bary[k]
 
 
 def _triangulate(uv: np.ndarray) -> np.ndarray:

@@ -76,9 +76,7 @@ def CountLineNum(binary: np.ndarray, first_row: int = 0, thickness=None) -> int:
 
 def Localize(frame: np.ndarray, table, stages: dict | None = None) -> int:
     """7.2.3 on one webcam frame: the number of white lines across the view, out to REACH_MM."""
-    src = searchbox.cvResize(frame)
-    _h, s, v = searchbox.cvCvtPixToPlane(searchbox.cvCvtColor_HSV2BGR(src))
-    binary = searchbox.thresh(searchbox._target_plane(s, v))
+    binary = searchbox.binary_image(searchbox.TargetMask(frame))
     if stages is not None:
         stages["CountLineNum"] = smooth(row_histogram(binary))
     return CountLineNum(binary, reach_row(table), searchbox.row_thresholds(*table.gezi_y))

@@ -63,7 +63,7 @@ def cvCvtPixToPlane(hsv: np.ndarray):
 
 def thresh(s: np.ndarray, level: int = THRESH) -> np.ndarray:
     """Binary image: BLACK (0) where s >= level (the target), WHITE (255) elsewhere."""
-    return np.where(s >= level, BLACK, WHITE).astype(np.uint8)
+    return binary_image(s >= level)
 
 
 @lru_cache(maxsize=64)
@@ -193,10 +193,10 @@ def _filter_runs(s: np.ndarray, thr_by_row: np.ndarray, what: str, axis: int) ->
         out = paint(m.shape, rows[keep], a[keep], b[keep])
     if axis == 0:
         out = out.T
-    return _image(out) if image else out
+    return binary_image(out) if image else out
 
 
-def _image(mask: np.ndarray) -> np.ndarray:
+def binary_image(mask: np.ndarray) -> np.ndarray:
     """A target mask as the thesis's binary image: the target black."""
     return np.where(mask, BLACK, WHITE).astype(np.uint8)
 
@@ -225,26 +225,31 @@ def SearchBox(frame: np.ndarray, table, stages: dict | None = None):
     return table.trans2real2(point[0], point[1], 1)
 
 
-def _target_plane(s, v):
-    return np.maximum(s, v) if TARGET_PLANES == "s+v" else s
+def TargetMask(frame: np.ndarray, stages: dict | None = None) -> np.ndarray:
+    """cvResize, the CV_HSV2BGR trick, cvCvtPixToPlane and thresh on one webcam frame: the
+    WIDTH x HEIGHT mask of thresh's black pixels (the target; the larger of s and v at THRESH
+    or more). The line count (localize.py) and the calibration start from it too. With a dict
+    as ``stages``, each step's image is left in it."""
+    src = cvResize(frame)
+    hsv = cvCvtColor_HSV2BGR(src)
+    _h, s, v = cvCvtPixToPlane(hsv)
+    mask = (np.maximum(s, v) if TARGET_PLANES == "s+v" else s) >= THRESH
+    if stages is not None:
+        stages.update(cvResize=src, cvCvtColor=hsv, s=s, thresh=binary_image(mask))
+    return mask
 
 
 def FindBlock(frame: np.ndarray, table, stages: dict | None = None):
     """SearchBox up to Judge: the block's image point (u, v) in the WIDTH x HEIGHT image, or None."""
-    src = cvResize(frame)
-    hsv = cvCvtColor_HSV2BGR(src)
-    _h, s, v = cvCvtPixToPlane(hsv)
-    b = _target_plane(s, v) >= THRESH  # thresh, as the mask of its black pixels
+    b = TargetMask(frame, stages)
     keep = stages is not None
-    if keep:
-        stages.update(cvResize=src, cvCvtColor=hsv, s=s, thresh=_image(b))
     gx, gy, fk = table.gezi_x, table.gezi_y, table.fangkuai
     for name, fn, (near, far) in (("XErode", XErode, gx), ("YErode", YErode, gy), ("XCombine", XCombine, gx),
                                   ("YCombine", YCombine, gy), ("XLongErode", XLongErode, fk),
                                   ("YLongErode", YLongErode, fk)):
         b = fn(WIDTH, HEIGHT, b, near, far)
         if keep:
-            stages[name] = _image(b)
+            stages[name] = binary_image(b)
     point = Judge(x_serch(b), y_serch(b), table.min_px)
     if keep:
         stages["judge"] = point

@@ -79,13 +79,7 @@ def test_trans2real2_on_the_packaged_table_matches_the_pinhole_over_the_floor_in
 
 
 def _inside(t, u, v) -> bool:
-    p, tri = t.points, t.triangles
-    a, b, c = p[tri[:, 0], :2], p[tri[:, 1], :2], p[tri[:, 2], :2]
-    v0, v1, d = b - a, c - a, np.array([u, v]) - a
-    det = v0[:, 0] * v1[:, 1] - v0[:, 1] * v1[:, 0]
-    l1 = (d[:, 0] * v1[:, 1] - d[:, 1] * v1[:, 0]) / det
-    l2 = (v0[:, 0] * d[:, 1] - v0[:, 1] * d[:, 0]) / det
-    return bool((np.minimum(np.minimum(1 - l1 - l2, l1), l2) >= 0).any())
+    return bool(t.triangle_of(u, v)[1].min() >= 0)
 
 
 def test_a_reference_point_maps_to_its_own_position():
