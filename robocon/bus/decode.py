@@ -18,6 +18,8 @@ or slave loads, and not the links' annotations (what a receiver got, an RS-485
 collision, a dropped character), which repeat a character already captured.
 """
 
+from robocon.bus.capture import wiring_links
+from robocon.bus.link import parse_end
 from robocon.bus.records import CFG, LOAD, NOTE, RS485, SPI, UART, Record
 from robocon.protocols import gyro_frame, motor_box, nav_frame, rs485, vision
 
@@ -27,21 +29,25 @@ def line_activity(rec: Record) -> bool:
     return not rec.flags & (CFG | LOAD | NOTE)
 
 
-def serial_protocols(wiring) -> dict:
+def serial_protocols(header: dict) -> dict:
     """Link name -> the protocol its receivers parse, for the links that do not speak their
     kind's own: an RS-485 link with a device of ``protocol = "motor_box"`` on it (the nav
-    board's ASCII speed commands, protocols/motor_box.py). ``wiring`` is a capture header's,
-    which may be damaged: anything not shaped as a wiring names nothing."""
+    board's ASCII speed commands, protocols/motor_box.py). ``header`` is a capture's, whose
+    wiring may be damaged: anything not shaped as a wiring names nothing."""
     out = {}
+    wiring = header.get("wiring")
     if not isinstance(wiring, dict) or not isinstance(wiring.get("devices"), dict):
         return out
     devices = wiring["devices"]
-    for link in wiring.get("links") or []:
-        if not isinstance(link, dict) or link.get("kind") != "rs485" or not isinstance(link.get("nodes"), list):
+    for link in wiring_links(header):
+        if link.get("kind") != "rs485" or not isinstance(link.get("nodes"), list):
             continue
         for node in link["nodes"]:
             end = node.get("end") if isinstance(node, dict) else None
-            dev = devices.get(end.partition(":")[0]) if isinstance(end, str) else None
+            try:
+                dev = devices.get(parse_end(end)[0]) if isinstance(end, str) else None
+            except ValueError:  # not NODE:PORT
+                dev = None
             if isinstance(dev, dict) and dev.get("protocol") == "motor_box" and isinstance(link.get("name"), str):
                 out[link["name"]] = "motor_box"
     return out

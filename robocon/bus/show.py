@@ -56,7 +56,7 @@ def show_lines(path, link: str | None = None, as_json: bool = False) -> Iterator
 
 
 def _lines(reader: CaptureReader, link: str | None, as_json: bool) -> Iterator[str]:
-    decoder = FrameDecoder(serial_protocols(reader.header.get("wiring")))
+    decoder = FrameDecoder(serial_protocols(reader.header))
     drivers = Drivers(reader.header)
     for rec in reader:
         if link is not None and rec.link != link:

@@ -54,7 +54,6 @@ class Mcu:
         self.now = 0
         self.outbox: list[tuple[int, str, object]] = []
         self.ports: dict[str, object] = {}
-        self.steps = 0  # firmware steps run (Mcu._step), each from one resume to its next yield
         self.irq_pending = False  # set by the interrupt controller
         self.irq_masked = False
         self.vic = None  # interrupt controller: has dispatch() -> handler or None
@@ -146,7 +145,6 @@ class Mcu:
         self.now = t_end
 
     def _step(self, ctx: _Context) -> None:
-        self.steps += 1  # firmware steps so far: two writes in one step are consecutive instructions
         ctx.resume_at = None
         try:
             wait = ctx.gen.send(None)

@@ -113,6 +113,7 @@ class TurnAngle:
 
     def __init__(self, heading_deg: float, rate_deg_s: float, options: dict | None = None):
         self.o = options or OPTIONS.defaults
+        self.track = _track(self.o)
         self.heading = heading_deg
         self.rate = rate_deg_s
         self.rate_now = 0.0
@@ -133,7 +134,7 @@ class TurnAngle:
             return 0, 0
         self.rate_now = min(self.rate, o["turn_gain_per_s"] * abs(err), self.rate_now + o["turn_accel_deg_s2"] * period_s)
         self.rate_now = max(self.rate_now, o["turn_creep_deg_s"])
-        diff = radians(self.rate_now) * _track(o)  # right - left, mm/s
+        diff = radians(self.rate_now) * self.track  # right - left, mm/s
         if err < 0:
             diff = -diff
         return round(-diff / 2), round(diff / 2)
@@ -147,6 +148,7 @@ class _Track:
 
     def __init__(self, v_start, v_max, v_end, accel_mm, decel_mm, gains, options, period_s):
         o = self.o = options or OPTIONS.defaults
+        self.track = _track(o)
         self.v_start, self.v_max, self.v_end = float(v_start), float(v_max), float(v_end)
         # the distances, lengthened where they would ask for more than accel_max_mm_s2
         two_a = 2.0 * o["accel_max_mm_s2"]
@@ -281,6 +283,6 @@ class GoArc(_Track):
         to_go = abs(self.delta) - self.swept
         ramp = max(0.0, min(1.0, self.swept / ramp_deg, to_go / ramp_deg)) if ramp_deg > 0 else 1.0
         u = self.steer.PIDControl(self.e, round(v))
-        diff = self.s * ramp * v * _track(self.o) / self.radius + u  # right - left
+        diff = self.s * ramp * v * self.track / self.radius + u  # right - left
         return round(v - diff / 2), round(v + diff / 2)
 

@@ -150,4 +150,4 @@ def get(name: str) -> Experiment:
     try:
         return EXPERIMENTS[name]
     except KeyError:
-        raise KeyError(f"no experiment {name!r} (experiments: {', '.join(EXPERIMENTS)})") from None
+        raise KeyError(f"no experiment {name!r} (experiments: {', '.join(names())})") from None

@@ -24,6 +24,7 @@ from math import atan2, cos, degrees, hypot, radians, sin, sqrt
 
 from robocon.angles import wrap180
 from robocon.sim.worldlog import ESTIMATOR_BOARD, WorldLogReader
+from robocon.units import S
 
 ROBOT = "robot"  # our robot's name in the world log
 START_S = 1.0  # the start of a run (Table 5.1's send orders): its first second of motion
@@ -99,7 +100,7 @@ def crossings(pairs, lines: dict, route) -> list[dict]:
             point = [float(c), float(other)] if k == 0 else [float(other), float(c)]
             seen[c] = {
                 "line": point,
-                "t_s": (ta + f * (tb - ta)) / 1e9,
+                "t_s": (ta + f * (tb - ta)) / S,
                 "estimated": [est_a[i] + f * (est_b[i] - est_a[i]) for i in (0, 1)],
                 "true": [true_a[i] + f * (true_b[i] - true_a[i]) for i in (0, 1)],
             }
@@ -177,7 +178,7 @@ def path_distance(pairs, route) -> dict:
         if hypot(true_b[0] - true_a[0], true_b[1] - true_a[1]) <= MOVING_MM:
             continue
         moving_from = tb if moving_from is None else moving_from
-        if first is not None and tb - moving_from <= START_S * 1e9:
+        if first is not None and tb - moving_from <= START_S * S:
             start[0].append(-uy * (est_b[0] - x0) + ux * (est_b[1] - y0))
             start[1].append(-uy * (true_b[0] - x0) + ux * (true_b[1] - y0))
         kind, true_d = nearest_segment(route, true_b[0], true_b[1])

@@ -196,7 +196,7 @@ def reproduce(name: str, runs: int | None = None, seed: int = 0, workers: int | 
     try:
         exp = exps.get(name)
     except KeyError as exc:
-        raise PlanError(f"{exc.args[0][:-1]}, {', '.join(exps.FRAME_EXPERIMENTS)})") from None
+        raise PlanError(exc.args[0]) from None
     runs = exp.runs if runs is None else runs
     workers = (os.cpu_count() or 1) if workers is None else workers
     _check(workers, seed)

@@ -29,10 +29,11 @@ from robocon.field.rng import component_rng
 from robocon.field.world import World
 from robocon.reproduce import experiments as exps
 from robocon.reproduce.metrics import mean
+from robocon.units import S
 from robocon.vision import calibration, searchbox
 
 NAME = "vision-accuracy"
-ABOUT = "the white-block search: error against distance ahead, detection and false detection (7.2.1)"
+ABOUT = exps.FRAME_EXPERIMENTS[NAME]
 RUNS = 400
 #: robot poses (x, y, heading deg) with clear floor ahead in our half
 POSES = ((2000.0, -3000.0, 0.0), (2600.0, -3100.0, 10.0), (1900.0, -2900.0, -15.0), (6200.0, -3200.0, 180.0),
@@ -54,7 +55,8 @@ def _park(world: World) -> dict:
 def _in_view(world: World, pose, bx: float, by: float) -> bool:
     """The block's foot (its four floor corners) inside the frame."""
     R, C = camera_axes(pose[0], pose[1], radians(pose[2]), world.camera.p)
-    corners = [(bx + dx, by + dy, 0.0) for dx in (-75.0, 75.0) for dy in (-75.0, 75.0)]
+    half = next(b.size for b in world.field.blocks if b.name == BLOCK) / 2
+    corners = [(bx + dx, by + dy, 0.0) for dx in (-half, half) for dy in (-half, half)]
     uv = world.camera.project(corners, R, C)
     w, h = world.camera.size
     return bool(np.all(np.isfinite(uv)) and (uv[:, 0] >= 0).all() and (uv[:, 0] < w).all()
@@ -88,11 +90,11 @@ def measure(runs: int, seed: int) -> tuple[list[dict], list[dict]]:
                 break
         else:  # the view covers a third of the area drawn from: 1000 misses is a broken camera or pose
             raise RuntimeError(f"no place in view from the pose {pose} in 1000 draws")
-        t_ns = round(rng.uniform(0.0, LIGHT_SPAN_S) * 1e9)
+        t_ns = round(rng.uniform(0.0, LIGHT_SPAN_S) * S)
         world.pose({"robot": pose}, {**parked, BLOCK: (bx, by, None)})
         found = searchbox.SearchBox(world.render_camera(t_ns), table)
         row = {"run": i + 1, "pose": list(pose), "ahead_mm": round(ahead, 1), "left_mm": round(left, 1),
-               "t_s": t_ns / 1e9, "found": found is not None}
+               "t_s": t_ns / S, "found": found is not None}
         if found is not None:
             row.update(x_mm=round(found[0], 1), y_mm=round(found[1], 1),
                        err_mm=round(hypot(found[0] - ahead, found[1] - left), 1))
@@ -108,9 +110,9 @@ def measure(runs: int, seed: int) -> tuple[list[dict], list[dict]]:
             _ahead, _left, (ox, oy) = _place(rng, pose, OTHERS_AHEAD_MM)
             poses[name] = (ox, oy, float(rng.uniform(-180.0, 180.0)))
         crowd.pose(poses, _park(crowd))
-        t_ns = round(rng.uniform(0.0, LIGHT_SPAN_S) * 1e9)
+        t_ns = round(rng.uniform(0.0, LIGHT_SPAN_S) * S)
         found = searchbox.SearchBox(crowd.render_camera(t_ns), table)
-        false.append({"frame": i + 1, "pose": list(pose), "t_s": t_ns / 1e9, "found": found is not None})
+        false.append({"frame": i + 1, "pose": list(pose), "t_s": t_ns / S, "found": found is not None})
     return frames, false
 
 

@@ -85,8 +85,8 @@ def test_a_feed_split_by_a_yield_feeds_nothing_as_an_interrupt_comes_between():
     """UM10120: consecutive VPB cycles "implies that interrupts must be disabled for the duration
     of the PLL feed operation". With an interrupt pending (the VIC's software interrupt on
     channel 4), a firmware that yields between the 0xAA and the 0x55, even for no time, has the
-    handler run there and the feed is void; written together, the handler runs after the 0x55
-    and the feed takes."""
+    handler run there (its writes, VICSoftIntClear and VICVectAddr, come between) and the feed
+    is void; written together, the handler runs after the 0x55 and the feed takes."""
     for split in (True, False):
         chip = Lpc2131("t")
         r, mcu = chip.regs, chip.mcu

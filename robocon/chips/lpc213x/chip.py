@@ -54,7 +54,7 @@ class Lpc213x:
         self.on_reset = None
         self.mcu = mcu = Mcu(name)
         writes = [0]  # every register write (registers.py): the PLL feed's two must be consecutive
-        self.sysctl = SystemControl(name, fosc_hz, self._clock_changed, lambda: (mcu.now, mcu.steps, writes[0]))
+        self.sysctl = SystemControl(name, fosc_hz, self._clock_changed, lambda: (mcu.now, writes[0]))
         pclk = self.sysctl.pclk
         self.pinsel = PinConnect()
         self.vic = v = Vic(mcu)

@@ -8,9 +8,10 @@ PLLCFG (MSEL = M - 1 in bits 4:0, PSEL in bits 6:5
 for P = 1, 2, 4, 8) and PLLCON = PLLE, feed (0xAA then 0x55: PLLCON and PLLCFG
 take effect only at a valid feed, whose two writes UM10120 wants on consecutive VPB
 cycles, "which implies that interrupts must be disabled": the 0x55 the very next register
-write of the chip after the 0xAA and in the same firmware step (no yield between, so no
-interrupt handler between), else the feed is void; register reads between are not counted,
-a leniency of the model), wait for PLOCK in PLLSTAT, then PLLCON = PLLE |
+write of the chip after the 0xAA, at the same instant, else the feed is void: a write to any
+other register between voids it, and so does an interrupt taken between, whose handler
+writes at least VICVectAddr; register reads between are not counted, a leniency of the
+model), wait for PLOCK in PLLSTAT, then PLLCON = PLLE |
 PLLC and feed again: from then on CCLK = M x Fosc. The current controlled
 oscillator runs at Fcco = CCLK x 2 x P, which must lie in 156..320 MHz, and CCLK must
 lie in 10..60 MHz ("PLL frequency calculation"); connecting a PLL outside those ranges is a
@@ -59,9 +60,9 @@ class SystemControl:
         "vpbdiv",
     )
 
-    def __init__(self, name: str, fosc_hz: int, on_clock=None, now=lambda: (0, 0, 0)):
+    def __init__(self, name: str, fosc_hz: int, on_clock=None, now=lambda: (0, 0)):
         self.name = name
-        self.now = now  # (virtual time, firmware steps, register writes): the feed's two writes must be consecutive
+        self.now = now  # (virtual time, register writes so far): the feed's two writes must be consecutive
         self.fosc = int(fosc_hz)
         self.on_clock = on_clock
         self.pllcon = self.pllcfg = 0  # as written
@@ -79,10 +80,10 @@ class SystemControl:
     def _feed(self, v):
         v &= 0xFF
         if v == FEED_1:
-            self._aa = self.now()  # the time, the step and the write count of the 0xAA
+            self._aa = self.now()  # the time and the write count of the 0xAA
             return
-        t, steps, writes = self.now()
-        if self._aa is not False and self._aa == (t, steps, writes - 1) and v == FEED_2:
+        t, writes = self.now()
+        if self._aa is not False and self._aa == (t, writes - 1) and v == FEED_2:
             was_locked = self._locked()
             if self._connected and self.pllcfg != self._cfg and self.pllcon & PLLC:
                 raise FirmwareFault(f"{self.name}: PLLCFG changed at a feed while the PLL is connected "
