@@ -341,7 +341,9 @@ def _cmd_reproduce(args) -> int:
                           progress=not args.no_progress)
     except PlanError as exc:
         raise BadInput(str(exc)) from None
-    if args.name in experiments.FRAME_EXPERIMENTS:
+    if "frames" in table:  # the laptop's timing tables
+        runs = f"{table['frames']} frames a row"
+    elif args.name in experiments.FRAME_EXPERIMENTS:
         runs = f"{table['runs']} frame{'s' if table['runs'] != 1 else ''}"
     else:
         runs = f"{table['runs']} run{'s' if table['runs'] != 1 else ''} a row"

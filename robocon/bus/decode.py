@@ -149,8 +149,6 @@ def vision_packet(ptype: int, payload: bytes) -> dict:
         out["block"] = list(result["block"]) if result["block"] is not None else None
         out["lines"] = result["lines"]
         out["obstacles"] = [list(o) for o in result["obstacles"]]
-    elif ptype == vision.TYPE_STATUS and len(payload) >= 3:
-        out["state"], out["frames"] = vision.parse_status(payload)
     return out
 
 
@@ -195,6 +193,4 @@ def describe(frame: dict) -> str:
         block = "none" if frame["block"] is None else f"({frame['block'][0]}, {frame['block'][1]}) mm"
         obstacles = " ".join(f"({x}, {y})" for x, y in frame["obstacles"]) or "none"
         return f"{text}: block {block}, lines {frame['lines']}, obstacles {obstacles}"
-    if "state" in frame:
-        return f"{text}: state {frame['state']}, frames {frame['frames']}"
     return text

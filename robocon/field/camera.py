@@ -29,6 +29,8 @@ from robocon.settings import Section
 
 _MOUNT = "assumed: the thesis is silent on the webcam's mount (3.6.2, 7.2)"
 SECTION = Section("world.camera", {
+    "fps": (30.0, "frames/s", "assumed: the webcam's 320 x 240 mode; Table 7.2's single loop, 164.7 ms a frame, is 4.94 of its "
+                              "periods, as a loop that grabs each frame as it comes would take (docs/VISION.md); 0: no frames"),
     "width": (320, "px", "assumed: a 2008 webcam frame, resized for frame rate (7.2.1 cvResize)"),
     "height": (240, "px", "assumed: see width"),
     "hfov_deg": (50.0, "deg", "assumed: an ordinary webcam without a wide-angle lens (3.6.2: it distorts colour)"),

@@ -17,6 +17,10 @@ Samples, ``(t_ns, board, port, values)``, in time order:
   (t, "main", "start", (level,))                      at 0, and pressed at the referee's start signal
                                                       for its press_s (field/referee.py): active low,
                                                       the button shorts the board's pull-up to ground
+  (t, "vision", "camera", scene)                      each webcam frame (world.camera.fps): what the
+                                                      frame shows, as ``scene()`` gives it; the pixels
+                                                      are ``render_scene(t, scene)``, rendered only
+                                                      where a program takes the frame (sim/host.py)
 Motor set-points: ``set_motor_command`` takes a wheel rim speed in mm/s (the
 box's speed loop), ``set_motor_duty`` a PWM duty -1..1 (thesis 5.3); either takes
 effect at the first physics step starting at or after ``t_ns`` - dt/2.
@@ -130,6 +134,13 @@ class World:
         self.space.step(0.0)  # pymunk checks the new bodies' masses; a zero step moves nothing
         self._cp_space = cp.space_handle(self.space)
         self._camera = None  # built on the first frame (the texture costs ~50 ms)
+        fps = cfg["camera"]["fps"]
+        if fps < 0:
+            raise ValueError("world.camera.fps must be 0 (no frames) or more")
+        #: the webcam's frames: the k-th ends at round(k * frame_ns), at the first physics step there
+        self._frame_ns = S / fps if fps else 0.0
+        self._frames = 0
+        self._next_frame = round(self._frame_ns) if fps else None
 
     # -- commands ---------------------------------------------------------------
     def _queue(self, t_ns: int, side: str, mode: str, value: float, what: str) -> None:
@@ -269,6 +280,11 @@ class World:
         edges = self._start_edges
         if edges and edges[0][0] <= t1:
             out.append((t1, "main", "start", (edges.pop(0)[1],)))
+        nf = self._next_frame
+        if nf is not None and nf <= t1:
+            self._frames += 1
+            self._next_frame = round((self._frames + 1) * self._frame_ns)
+            out.append((t1, "vision", "camera", self.scene()))
 
     def block_positions(self) -> dict:
         """name -> (x, y, holder or None) of every block, a carried one at its holder's gripper point."""
@@ -296,6 +312,38 @@ class World:
         if self._camera is None:
             self._camera = Camera(self.painted_field, self.config["camera"], self.seed)
         return self._camera
+
+    def scene(self) -> tuple:
+        """What a camera frame shows, as a flat tuple of numbers: our robot's body (x, y,
+        angle in rad), each other robot's in turn, then each block's x, y and holder (-1
+        free, 0 our robot, k the k-th other robot). ``render_scene`` draws it."""
+        b = self.robot.body
+        out = [b.position.x, b.position.y, b.angle]
+        holders = {"robot": 0}
+        for k, (name, o) in enumerate(self.others.items(), 1):
+            ob = o.body
+            out += (ob.position.x, ob.position.y, ob.angle)
+            holders[name] = k
+        for x, y, holder in self.blocks.values():
+            out += (x, y, -1 if holder is None else holders[holder])
+        return tuple(out)
+
+    def render_scene(self, t_ns: int, scene):
+        """The webcam's frame at t_ns of a ``scene()`` taken from a World of the same
+        configuration and seed: this World is posed there (no physics step) and rendered."""
+        names = list(self.others)
+        bodies = [self.robot.body] + [self.others[n].body for n in names]
+        i = 0
+        for body in bodies:
+            body.angle = scene[i + 2]  # pymunk rotates about the centre of gravity: the angle first
+            body.position = (scene[i], scene[i + 1])
+            i += 3
+        holders = ["robot", *names]
+        for st in self.blocks.values():
+            h = int(scene[i + 2])
+            st[:] = [scene[i], scene[i + 1], None if h < 0 else holders[h]]
+            i += 3
+        return self.render_camera(t_ns)
 
     def render_camera(self, t_ns: int):
         """The webcam's BGR frame (240, 320, 3) of the world as it is now, at time t_ns

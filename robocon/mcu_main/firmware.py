@@ -8,14 +8,17 @@ What runs where:
   commands to the two motor boxes cost 8 ms each, so the period was 20 ms): the
   motion step (`motion.py`) and the speed commands, left and right in turns
   (5.3: "轮流改变对两个控制盒发送顺序").
+- UART0 (the vision laptop's packets, 3.6.3): its receive interrupt empties the FIFO
+  as characters come, so the UART never overruns; the packets are parsed and kept only
+  in vision mode (``SetVisionMode``, the build option main.vision_mode until the tasks
+  switch it), and dropped outside it.
 - At start: raise the "ready" line to the navigation board (4.2.1) and ask the
-  mechanism board for its status; ask the vision laptop each period until it
-  answers (it may open its port after the main board's reset).
+  mechanism board for its status.
 """
 
 from robocon.chips.lpc213x import vic
 from robocon.chips.lpc213x.ssp import SR_RNE
-from robocon.chips.lpc213x.uart import LSR_DR, LSR_TEMT, LSR_THRE
+from robocon.chips.lpc213x.uart import IER_RBR, LSR_DR, LSR_OE, LSR_TEMT, LSR_THRE
 from robocon.mcu_main import contact, fls, motion, motor_link, route, single_basis, triangle
 from robocon.mcu_main.contact import PillarCorrection
 from robocon.mcu_main.fibre_inputs import FibreInputs
@@ -32,14 +35,27 @@ NAV_FRAME_TIMEOUT_S = 0.0002  # the eight SSP frames (2.7648 MHz) follow the EIN
 # Timer1 runs free; each time-out is a match channel of its own, so the EINT0
 # handler's time-out cannot cut short a bus transaction the superloop is waiting on
 TIMEOUT_BUS, TIMEOUT_NAV = 0, 1
+VISION_VIC_SLOT = 4  # below the navigation frame (0) and the fibre sensors (1-3)
+VISION_OPTIONS = Section("", {
+    "vision_mode": ("on", "", "3.6.3: the main board reads the laptop's packets only in vision mode, which its tasks "
+                              "switch (the full-match issue); until then on or off for the whole run", ("on", "off")),
+})
 #: the build options (robocon settings main.*): each module's, joined
 OPTIONS = Section.join("", fls.OPTIONS, triangle.OPTIONS, single_basis.OPTIONS, contact.OPTIONS, motion.OPTIONS,
-                       route.OPTIONS, motor_link.MOTOR_OPTIONS)
+                       route.OPTIONS, motor_link.MOTOR_OPTIONS, VISION_OPTIONS)
 
 
 #: polls in a row the start button must read pressed: a glitch on the line does not start the
 #: robot (world.referee.press_s is at least two of the slowest control period)
 START_POLLS = 2
+
+
+def _listed(result: dict | None) -> dict | None:
+    """A RESULT as the summary's JSON keeps it (lists, not tuples)."""
+    if result is None:
+        return None
+    return {"block": list(result["block"]) if result["block"] else None, "lines": result["lines"],
+            "obstacles": [list(o) for o in result["obstacles"]]}
 
 
 def _ticks(seconds: float) -> int:
@@ -83,7 +99,11 @@ class MainFirmware:
         self.gyro_zeroing = True  # until a nav frame carries an angle
         self.started = False  # the start button was pressed (latched)
         self._start_low = 0  # consecutive polls that read the button pressed (a debounce of START_POLLS)
-        self.vision_status = None
+        self.vision_mode = False  # SetVisionMode: packets kept (3.6.3)
+        self.vision = None  # the newest RESULT in vision mode: {"block", "lines", "obstacles"} (robot frame, mm)
+        self.vision_packets = 0  # RESULT packets taken in vision mode
+        self.vision_dropped = 0  # characters dropped outside it
+        self.vision_overruns = 0  # OE seen on UART0 (never, if the interrupt keeps up)
         self.mech_status = None
         self._rs485 = rs485.Parser()
         self._vision = vision.Parser()
@@ -201,14 +221,40 @@ class MainFirmware:
         for addr, speed in order:
             yield from self.Rs485Transact(addr, rs485.CMD_SPEED, rs485.speed_payload(speed))
 
-    # -- the vision link --------------------------------------------------------
-    def PollVision(self):
-        """Take whatever the laptop sent; keep the last status (3.6.3)."""
+    # -- the vision link (3.6.3) -------------------------------------------------
+    def InitVisionIrq(self):
+        """UART0's receive interrupt (RDA and the character time-out) in VIC slot 4."""
         r = self.r
-        while r.U0LSR & LSR_DR:
-            packet = self._vision.feed(r.U0RBR)
-            if packet is not None and packet[0] == vision.TYPE_STATUS:
-                self.vision_status = vision.parse_status(packet[1])  # (state, frames processed)
+        setattr(r, f"VICVectAddr{VISION_VIC_SLOT}", self.VisionRxIrq)
+        setattr(r, f"VICVectCntl{VISION_VIC_SLOT}", 0x20 | vic.UART0)
+        r.VICIntEnable = 1 << vic.UART0
+        r.U0IER = IER_RBR
+
+    def SetVisionMode(self, on: bool):
+        """Vision mode on (packets kept) or off (dropped). Switched on, the receiver starts
+        clean: the FIFO reset (U0FCR RX reset) and the parser at a packet's start."""
+        if on and not self.vision_mode:
+            self.r.U0FCR = 0x03  # FIFO on, RX FIFO reset
+            self._vision = vision.Parser()
+        self.vision_mode = on
+
+    def VisionRxIrq(self):
+        r = self.r
+        while True:
+            lsr = r.U0LSR
+            if lsr & LSR_OE:
+                self.vision_overruns += 1
+            if not lsr & LSR_DR:
+                break
+            value = r.U0RBR
+            if not self.vision_mode:
+                self.vision_dropped += 1
+                continue
+            packet = self._vision.feed(value)
+            if packet is not None and packet[0] == vision.TYPE_RESULT:
+                self.vision = vision.parse_result(packet[1])
+                self.vision_packets += 1
+        r.VICVectAddr = 0
 
     # -- the superloop ----------------------------------------------------------
     def main(self):
@@ -224,14 +270,13 @@ class MainFirmware:
         self.InitNavIrq()
         self.InitTimers()
         self.fibre.InitFibre()  # after InitNavIrq (EXTMODE, EXTPOLAR) and InitTimers (its stamps are T1TC's)
+        self.InitVisionIrq()
+        self.SetVisionMode(self.build["vision_mode"] == "on")
         r.IO0SET = MAIN_READY
         self.mech_status = yield from self.Rs485Transact(rs485.ADDR_MECH, rs485.CMD_STATUS)
         while True:
             yield lambda: r.T0IR & 0x01
             r.T0IR = 0x01
-            self.PollVision()
-            if self.vision_status is None:
-                yield from self.UartWrite(0, vision.encode(vision.TYPE_STATUS_QUERY))
             if self.pillars is not None:
                 self.pillars.poll(self.fls, 1 if r.IO0PIN & CONTACT_PIN else 0)
             if not self.started:  # the referee's start: two polls pressed in a row, then latched
@@ -262,7 +307,8 @@ class MainFirmware:
             "replies": {rs485.NODE_NAMES.get(a, a): n for a, n in self.replies.items()},
             "timeouts": self.timeouts,
             "mech_status": list(self.mech_status) if self.mech_status else None,
-            "vision_status": list(self.vision_status) if self.vision_status else None,
+            "vision": {"mode": self.vision_mode, "packets": self.vision_packets, "dropped": self.vision_dropped,
+                       "overruns": self.vision_overruns, "last": _listed(self.vision)},
             "line_updates": dict(self.line_update.counts) if self.line_update is not None else None,
             "fls_snaps": self.fls.snaps,
             "fibre_lost": self.fibre.lost,

@@ -3,21 +3,18 @@
     0xFF  type  len  payload[len]  sum      (sum: 8-bit sum of type..payload)
 
 The laptop sends a RESULT packet after every processed frame, continuously; the
-main board reads them only in vision mode. The main board may send a STATUS
-query; the laptop answers with a STATUS packet.
+main board reads them only in vision mode and sends nothing back.
 
 RESULT payload (big-endian): flags u8 (bit0 white block seen), block x int16 mm,
 block y int16 mm (robot frame: x ahead, y left), line count u8, obstacle count u8,
-then that many (x int16 mm, y int16 mm) obstacle cell centres in the robot frame.
-STATUS payload: state u8 (0 idle, 1 running), frames processed u16.
+then that many (x int16 mm, y int16 mm) obstacles' near-edge middles in the robot
+frame, nearest first: at most MAX_OBSTACLES (the length byte's limit).
 """
 
 START = 0xFF
 TYPE_RESULT = 0x01
-TYPE_STATUS_QUERY = 0x10
-TYPE_STATUS = 0x11
-
-TYPE_NAMES = {TYPE_RESULT: "RESULT", TYPE_STATUS_QUERY: "STATUS?", TYPE_STATUS: "STATUS"}
+TYPE_NAMES = {TYPE_RESULT: "RESULT"}
+MAX_OBSTACLES = (255 - 7) // 4  # the payload's length is a byte
 
 
 def encode(ptype: int, payload: bytes = b"") -> bytes:
@@ -43,15 +40,6 @@ def parse_result(payload: bytes) -> dict:
         "lines": payload[5],
         "obstacles": [(s16(7 + 4 * i), s16(9 + 4 * i)) for i in range(n)],
     }
-
-
-def status_payload(state: int, frames: int) -> bytes:
-    return bytes((state,)) + (frames & 0xFFFF).to_bytes(2, "big")
-
-
-def parse_status(payload: bytes) -> tuple[int, int]:
-    """(state, frames processed) of a STATUS payload: the inverse of ``status_payload``."""
-    return payload[0], int.from_bytes(payload[1:3], "big")
 
 
 class Parser:

@@ -135,9 +135,12 @@ def _build() -> dict:
 EXPERIMENTS = _build()
 
 
-#: experiments on single rendered frames instead of matches (reproduce/vision_accuracy.py): name -> about
+#: experiments on the vision laptop instead of matches: single rendered frames (reproduce/vision_accuracy.py)
+#: and the laptop alone in the harness (reproduce/vision_timing.py): name -> about
 FRAME_EXPERIMENTS = {
     "vision-accuracy": "the white-block search: error against distance ahead, detection and false detection (7.2.1)",
+    "table-7.1": "the vision program's 150 frames with its serial thread at NORMAL and at LOWEST priority (7.3.1)",
+    "table-7.2": "the vision program's 150 frames, single thread against multithread (7.3.2)",
 }
 
 

@@ -173,16 +173,21 @@ def _check(workers: int, seed: int) -> None:
 
 
 def _frame_experiment(name, runs, seed, workers, out, sets, duration_scale) -> dict:
-    """An experiment on single frames (vision-accuracy): no matches, no settings to vary."""
-    from robocon.reproduce import vision_accuracy
+    """An experiment on the vision laptop (vision-accuracy, table-7.1, table-7.2): no matches, no
+    settings to vary."""
+    from robocon.reproduce import vision_accuracy, vision_timing
 
     _check(1 if workers is None else workers, seed)
     if sets:
-        raise PlanError(f"{name} takes no --set: it renders the default world's frames")
+        raise PlanError(f"{name} takes no --set: its rows are the settings it compares")
     if duration_scale != 1.0:
-        raise PlanError(f"{name} takes no --duration-scale: its runs are frames, not matches")
+        raise PlanError(f"{name} takes no --duration-scale: its runs are not matches")
     if runs is not None and runs < 1:
         raise PlanError(f"--runs: {runs} is less than 1")
+    if name in vision_timing.ROWS:
+        if runs not in (None, 1):
+            raise PlanError(f"--runs: {name} is deterministic, one run a row")
+        return vision_timing.reproduce(name, seed, out)
     return vision_accuracy.reproduce(runs, seed, out)
 
 

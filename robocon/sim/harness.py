@@ -26,12 +26,13 @@ class HarnessError(AssertionError):
 
 
 class BoardHarness:
-    def __init__(self, board: str, *, wiring=None, seed: int = 0, rom=None, quantum_us: int = 100):
+    def __init__(self, board: str, *, wiring=None, seed: int = 0, rom=None, quantum_us: int = 100,
+                 world_config: dict | None = None):
         self.wiring = wiring_mod.load(wiring) if not isinstance(wiring, dict) else wiring
         if board not in self.wiring["boards"]:
             raise HarnessError(f"no board {board!r} in the wiring")
         self.board = board
-        self.host = BoardHost(board, self.wiring, seed, rom)
+        self.host = BoardHost(board, self.wiring, seed, rom, world_config=world_config)
         self.firmware = self.host.firmware
         self.regs = self.host.chip.regs
         self.records: list[Record] = []

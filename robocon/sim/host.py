@@ -24,7 +24,9 @@ class BoardHost:
     ``trace()`` at every multiple of ``trace_ns`` of virtual time (``take_trace``).
     ``faults`` (``{link: LinkFaults}``, bus/faults.py) arms the master-side injector of
     each SPI link this board masters: those faults act where the master samples MISO,
-    in the master's own process (bus/spi.py).
+    in the master's own process (bus/spi.py). A chip with a webcam (the vision laptop)
+    gets the world's camera model for ``world_config`` (the run's world settings) and
+    ``seed``: it draws a frame the program takes (``CameraModel``).
     """
 
     _trace_at = NEVER  # next virtual time to sample the firmware's trace(); NEVER: not traced
@@ -33,10 +35,12 @@ class BoardHost:
     _seed = 0
 
     def __init__(self, name: str, wiring: dict, seed: int, rom: dict | None = None, trace_ns: int = 0,
-                 faults: dict | None = None):
+                 faults: dict | None = None, world_config: dict | None = None):
         spec = wiring["boards"][name]
         self._faults, self._seed = faults, seed
         self._setup(name, chip_class(spec["chip"])(name), wiring, spec.get("devices", []))
+        if hasattr(self.chip, "webcam"):
+            self.chip.webcam.render = CameraModel(world_config, seed)
         self._wire_sensors(spec.get("sensors", {}))
         self.firmware = load_object(spec["firmware"])(self.chip, rom)
         self.mcu.start(self.firmware.main())
@@ -253,6 +257,24 @@ class BoardHost:
     def report(self) -> dict:
         """The firmware's variables of interest (for the summary and tests)."""
         return self.firmware.report()
+
+
+class CameraModel:
+    """The world's camera for a board's webcam: ``(t_ns, scene) -> BGR frame``. A World of the
+    run's configuration and seed, built at the first frame, never stepped, is posed at each
+    frame's scene (World.scene / render_scene), so the frame is the one the world's own
+    camera would give; a frame the program never takes is never drawn."""
+
+    def __init__(self, config: dict | None, seed: int):
+        self._config, self._seed = config or {}, seed
+        self._world = None
+
+    def __call__(self, t_ns: int, scene):
+        if self._world is None:
+            from robocon.field.world import World
+
+            self._world = World(self._config, seed=self._seed)
+        return self._world.render_scene(t_ns, scene)
 
 
 def _serial_converter(kind: int, link: str, node: str):

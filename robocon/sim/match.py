@@ -352,7 +352,8 @@ class Match:
 
     def _maker(self, name: str):
         wiring, seed, rom, trace_ns, faults = self.wiring, self.cfg.seed, self.rom, self.trace_ns, self.faults
-        return lambda: BoardHost(name, wiring, seed, rom[name], trace_ns, faults)
+        world = self.settings.world
+        return lambda: BoardHost(name, wiring, seed, rom[name], trace_ns, faults, world)
 
     def close(self, end: dict | None = None) -> None:
         """Stop every process and close the capture with the end record ``end`` (none: no end record)."""

@@ -320,7 +320,7 @@ def _replay_board(reader, header: dict, board: str, end: dict | None) -> ReplayR
     t_stop, failure, prefix = _plan(end, cfg.run_ns, cfg.quantum_us * US, board)
     faults = parse_fault_specs(cfg.faults)
     match = Match(cfg, None, sink=_NullSink())  # builds the board's ROM as the match did
-    host = BoardHost(board, wiring, cfg.seed, match.rom[board], faults=faults)
+    host = BoardHost(board, wiring, cfg.seed, match.rom[board], faults=faults, world_config=match.settings.world)
     comparer = _Comparer(CaptureReader(reader.path), _is_output_of(board), prefix=prefix)
     peers: dict = {}
 

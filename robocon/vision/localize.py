@@ -74,9 +74,10 @@ def CountLineNum(binary: np.ndarray, first_row: int = 0, thickness=None) -> int:
     return count
 
 
-def Localize(frame: np.ndarray, table, stages: dict | None = None) -> int:
-    """7.2.3 on one webcam frame: the number of white lines across the view, out to REACH_MM."""
-    binary = searchbox.binary_image(searchbox.TargetMask(frame))
+def Localize(frame: np.ndarray, table, stages: dict | None = None, mask: np.ndarray | None = None) -> int:
+    """7.2.3 on one webcam frame: the number of white lines across the view, out to REACH_MM.
+    ``mask``: the frame's TargetMask when the caller has it already."""
+    binary = searchbox.binary_image(searchbox.TargetMask(frame) if mask is None else mask)
     if stages is not None:
         stages["CountLineNum"] = smooth(row_histogram(binary))
     return CountLineNum(binary, reach_row(table), searchbox.row_thresholds(*table.gezi_y))

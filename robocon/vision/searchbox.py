@@ -239,9 +239,10 @@ def TargetMask(frame: np.ndarray, stages: dict | None = None) -> np.ndarray:
     return mask
 
 
-def FindBlock(frame: np.ndarray, table, stages: dict | None = None):
-    """SearchBox up to Judge: the block's image point (u, v) in the WIDTH x HEIGHT image, or None."""
-    b = TargetMask(frame, stages)
+def FindBlock(frame: np.ndarray, table, stages: dict | None = None, mask: np.ndarray | None = None):
+    """SearchBox up to Judge: the block's image point (u, v) in the WIDTH x HEIGHT image, or None.
+    ``mask``: the frame's TargetMask when the caller has it already."""
+    b = TargetMask(frame, stages) if mask is None else mask
     keep = stages is not None
     gx, gy, fk = table.gezi_x, table.gezi_y, table.fangkuai
     for name, fn, (near, far) in (("XErode", XErode, gx), ("YErode", YErode, gy), ("XCombine", XCombine, gx),

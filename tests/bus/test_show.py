@@ -52,7 +52,7 @@ def traffic():
     for b in packet:
         t += 86_806
         recs.append(Record(t, UART, "vision", "laptop", 0, (b, 115200, 3)))
-    for b in vision.encode(vision.TYPE_STATUS, vision.status_payload(1, 321)):
+    for b in vision.encode(vision.TYPE_RESULT, vision.result_payload(None, 0, [])):
         t += 86_806
         recs.append(Record(t, UART, "vision", "laptop", 0, (b, 115200, 3)))
     recs.append(Record(t, UART, "vision", "main", CFG, (0, 115200, 0x1B)))
@@ -82,7 +82,7 @@ def test_text_lists_every_record_and_names_frames_after_them(cap):
     assert texts[2] == "    = rs485 SPEED command to motor_right: speed -300 mm/s"
     assert texts[3] == "    = rs485 STATUS reply from mech: payload 01"
     assert texts[4] == "    = vision RESULT: block (350, -20) mm, lines 2, obstacles (500, 0) (750, -250)"
-    assert texts[5] == "    = vision STATUS: state 1, frames 321"
+    assert texts[5] == "    = vision RESULT: block none, lines 0, obstacles none"
     # the nav frame is named right after its eighth word
     assert frames[0][0] == 8 and "0x" + format(nav_frame.encode(90_500, 123_456, -7_890)[7], "04x") in lines[7]
     # the collision note repeats mech's last character: listed under mech, for the bus

@@ -3,7 +3,7 @@
 Each case runs a short in-process match with one fault and reads what the firmware
 counted: the nav board's gyro_errors (gyro frames on the SSP's MISO; the gyro
 board's ready line), the main board's nav_frames and nav_errors (nav frames on
-MOSI), its bus time-outs and replies (RS-485), the vision status it got (UART),
+MOSI), its bus time-outs and replies (RS-485), the vision packets it took (UART),
 the nav loop (main_ready), the nav board's encoder counts (SPI0 to the encoder
 board on its own board) and the main board's FLS pose made of them.
 """
@@ -42,7 +42,9 @@ def clean(tmp_path_factory):
     r = _reports(tmp_path_factory, [])
     # the baseline the faults must visibly change
     assert r["nav"]["gyro_errors"] == 0 and r["main"]["nav_errors"] == 0 and r["main"]["timeouts"] == 0
-    assert r["main"]["nav_frames"] == r["nav"]["loops"] > 50 and r["main"]["vision_status"] is not None
+    assert r["main"]["nav_frames"] == r["nav"]["loops"] > 50
+    # the laptop's first frame (33 ms) is searched by 0.2 s: its RESULT reaches the main board
+    assert r["main"]["vision"]["packets"] == r["vision"]["packets"] >= 1
     return r
 
 
@@ -110,11 +112,12 @@ def test_motor_line_faults_cost_the_boxes_commands(tmp_path_factory, spec):
     assert got < clean["motor_left"]["commands"] + clean["motor_right"]["commands"]
 
 
-# -- UART (the vision laptop's status) ---------------------------------------------
+# -- UART (the vision laptop's packets) --------------------------------------------
 @pytest.mark.parametrize("spec", ["vision:ber=0.3", "vision:drop=0.5", "vision:stuck=1", "vision:stuck=0"])
-def test_uart_faults_keep_the_vision_status_from_the_main_board(tmp_path_factory, clean, spec):
+def test_uart_faults_keep_the_vision_packets_from_the_main_board(tmp_path_factory, clean, spec):
     r = _reports(tmp_path_factory, [spec])
-    assert r["main"]["vision_status"] is None  # never got a good answer: it keeps asking
+    assert r["vision"]["packets"] == clean["vision"]["packets"]  # the laptop sent them
+    assert r["main"]["vision"]["packets"] == 0  # none came through whole (checksum, start byte)
 
 
 # -- wires -------------------------------------------------------------------------

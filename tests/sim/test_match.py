@@ -45,15 +45,17 @@ def test_skeleton_drives_two_metres_straight_and_stops(skeleton):
 
 def test_every_node_the_main_board_asks_answers_it(skeleton):
     # the mechanism board answers its status query; the navigation board takes every speed
-    # frame and sends both boxes their commands (5.3); the vision laptop, which opens its
-    # port after the main board's reset, is asked again until it answers
+    # frame and sends both boxes their commands (5.3); every RESULT packet the vision laptop
+    # sent reached the main board whole, but the one still on the line when the match ends
     _, s = skeleton
     main, nav = s["boards"]["main"], s["boards"]["nav"]
     assert main["timeouts"] == 0 and main["replies"] == {"mech": 1}
     assert nav["speed_frames"] >= 290 and nav["speed_errors"] == 0  # 6 s of 20 ms periods
     assert nav["box_commands"] == 2 * nav["speed_frames"]
     assert main["mech_status"] == [s["boards"]["mech"]["state"]]
-    assert main["vision_status"] == [s["boards"]["vision"]["state"], s["boards"]["vision"]["frames"]]
+    sent = s["boards"]["vision"]["packets"]
+    assert sent >= 30 and sent - 1 <= main["vision"]["packets"] <= sent  # 6 s at 166.7 ms a frame: 35
+    assert main["vision"]["overruns"] == 0 and main["vision"]["dropped"] == 0
     assert main["nav_frames"] >= 700 and main["nav_errors"] == 0
 
 
