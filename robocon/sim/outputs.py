@@ -9,7 +9,9 @@ from the capture header, every state from the world log (sim/worldlog.py).
 - ``write_video``: match.mp4, a top-down frame every ``FRAME_NS`` of virtual time
   (25 fps: it plays in real time) with the robot's camera view. The camera frame is
   rendered by a World that is posed at each logged state and never stepped, so it
-  is the picture the camera model (field/camera.py) gives of exactly that state.
+  is the picture the camera model (field/camera.py) gives of exactly that state;
+  on it, what the vision laptop last reported (its RESULT packets in the capture):
+  the block it found as a red ring, its obstacles as yellow crosses.
 """
 
 from pathlib import Path
@@ -72,6 +74,43 @@ def draw_trajectory(log_path, capture_path, png_path) -> Path:
     return Path(png_path)
 
 
+def vision_results(capture_path, link: str = "vision", node: str = "vision"):
+    """(t_ns, result) of each whole RESULT packet the laptop sent in the capture, in time
+    order, as the main board's parser reads it (protocols/vision.py)."""
+    from robocon.bus.records import CFG, UART
+    from robocon.protocols import vision
+
+    parser = vision.Parser()
+    for rec in CaptureReader(capture_path):
+        if rec.link == link and rec.src == node and rec.kind == UART and not rec.flags & CFG:
+            packet = parser.feed(rec.payload[0])
+            if packet is not None and packet[0] == vision.TYPE_RESULT:
+                yield rec.t_ns, vision.parse_result(packet[1])
+
+
+def mark_findings(frame, result: dict, camera) -> None:
+    """Draw on a camera frame what the laptop last reported: its block (a red ring) and its
+    obstacles (yellow crosses), robot-frame floor points projected with the camera's mount."""
+    import cv2
+    import numpy as np
+
+    from robocon.field.camera import camera_axes
+
+    points = ([result["block"]] if result["block"] else []) + list(result["obstacles"])
+    if not points:
+        return
+    R, C = camera_axes(0.0, 0.0, 0.0, camera.p)  # the robot at the origin: its own frame
+    uv = camera.project(np.array([(x, y, 0.0) for x, y in points], float), R, C)
+    for k, (u, v) in enumerate(uv):
+        if not (np.isfinite(u) and np.isfinite(v)):
+            continue
+        at = (int(round(u)), int(round(v)))
+        if k == 0 and result["block"]:
+            cv2.circle(frame, at, 9, (0, 0, 255), 2, cv2.LINE_AA)
+        else:
+            cv2.drawMarker(frame, at, (0, 255, 255), cv2.MARKER_TILTED_CROSS, 12, 2)
+
+
 def write_video(log_path, capture_path, video_path) -> Path:
     from robocon.field.world import World
 
@@ -86,6 +125,8 @@ def write_video(log_path, capture_path, video_path) -> Path:
     estimates = log.trace(ESTIMATOR_BOARD)
     events = log.referee()
     pending_est = next(estimates, None)
+    findings = vision_results(capture_path)
+    pending_seen, seen = next(findings, None), None
     event = next(events, None)
     score = {"own": 0, "rival": 0}
     shown_est = None
@@ -101,9 +142,15 @@ def write_video(log_path, capture_path, video_path) -> Path:
                 if "points" in event:
                     score[event["side"]] += event["points"]
                 event = next(events, None)
+            while pending_seen is not None and pending_seen[0] <= t:
+                seen = pending_seen[1]
+                pending_seen = next(findings, None)
             world.pose(sample.poses, sample.blocks)
             blocks = {n: (x, y, block_colour[n]) for n, (x, y, _holder) in sample.blocks.items()}
             text = [f"score own {score['own']} : {score['rival']} rival",
                     "red: our robot, ring: its estimate"]
-            video.write(sample.poses, world.render_camera(t), t, blocks, shown_est, text)
+            view = world.render_camera(t)
+            if seen is not None:
+                mark_findings(view, seen, world.camera)
+            video.write(sample.poses, view, t, blocks, shown_est, text)
     return Path(video_path)

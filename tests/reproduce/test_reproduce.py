@@ -19,7 +19,7 @@ from robocon.units import MS
 from tests.quick import QUICK_START
 
 MATCH_NAMES = ["table-4.2", "table-4.4", "table-4.5", "table-5.1", "gyro-drift"]  # experiments run as matches
-NAMES = [*MATCH_NAMES, "vision-accuracy"]  # and on frames (tests/vision/test_vision_accuracy.py)
+NAMES = [*MATCH_NAMES, "vision-accuracy", "table-7.1", "table-7.2"]  # and on the laptop (tests/vision/)
 SCALE = 0.004  # a 3-minute window becomes 0.72 s of virtual time
 #: and the set-up time before it a 0.2 s zeroing and a start at 0.3 s, not a match's 20 s and 21 s
 QUICK = dict(QUICK_START)

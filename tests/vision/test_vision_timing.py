@@ -1,0 +1,48 @@
+"""robocon reproduce table-7.1 / table-7.2 (reproduce/vision_timing.py): the laptop's 150 frames."""
+
+import json
+
+import pytest
+
+from robocon.cli import main
+from robocon.reproduce import experiments as exps
+
+
+@pytest.fixture(scope="module")
+def tables(tmp_path_factory):
+    out = tmp_path_factory.mktemp("rep")
+    for name in ("table-7.1", "table-7.2"):
+        assert main(["reproduce", name, "--out", str(out), "--no-progress"]) == 0
+    return {name: json.loads((out / f"{name}.json").read_text()) for name in ("table-7.1", "table-7.2")}, out
+
+
+def test_the_single_loop_takes_whole_frame_periods_of_its_calibrated_compute(tables):
+    t72 = tables[0]["table-7.2"]
+    single = next(r for r in t72["rows"] if r["architecture"] == "single")
+    assert single["thesis"] == {"s_150_frames": 24.7}
+    # calibrated: 24.7 s / 150 = 164.7 ms of compute a pass, between 4 and 5 periods of the 30 fps
+    # webcam; each pass waits for a frame finished after it asks: 5 periods, and the first frame's
+    # own period before the first pass: (150 x 5 + 1) / 30 s
+    assert single["robocon"]["s_150_frames"] == pytest.approx((150 * 5 + 1) / 30, abs=0.01)
+
+
+def test_the_rows_come_in_the_thesis_order(tables):
+    t71, t72 = tables[0]["table-7.1"], tables[0]["table-7.2"]
+    s = {r["serial_priority"]: r["robocon"]["s_150_frames"] for r in t71["rows"]}
+    assert s["NORMAL"] > 1.3 * s["LOWEST"]  # the thesis: 45.1 against 27.4, 1.65
+    a = {r["architecture"]: r["robocon"]["s_150_frames"] for r in t72["rows"]}
+    assert a["multi"] > a["single"]  # the thesis: 27.4 against 24.7
+    assert t71["rows"][1]["robocon"] == t72["rows"][1]["robocon"]  # the same program: multi, serial at -1
+    for table in (t71, t72):
+        thesis = {tuple(r.items())[0]: r["s_150_frames"] for r in exps.thesis()[table["table"]]["rows"]}
+        assert {tuple(r.items())[0]: r["thesis"]["s_150_frames"] for r in table["rows"]} == thesis
+
+
+def test_the_markdown_sets_them_side_by_side(tables):
+    md = (tables[1] / "table-7.1.md").read_text()
+    assert "| NORMAL | 45.1 |" in md and "| LOWEST | 27.4 |" in md and "ratio NORMAL to LOWEST: thesis 1.646" in md
+
+
+def test_runs_are_refused_for_a_deterministic_table(capsys):
+    assert main(["reproduce", "table-7.1", "--runs", "3"]) == 2
+    assert "deterministic" in capsys.readouterr().err
