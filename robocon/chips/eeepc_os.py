@@ -94,6 +94,8 @@ class Os:
         self._waiting: list[Thread] = []
         self._current: Thread | None = None
         self._resched = False
+        self._slice_start = None  # when the running slice began (None: none running)
+        self._alone = False  # the running slice was started with no other thread ready at its priority
         self.switches = 0
         self.idle_ns = 0
         self._tx = deque()
@@ -126,8 +128,9 @@ class Os:
         woke = self._end_waits()
         if woke is not None:
             cur = self._current
-            if cur is None or woke > cur.priority or cur.spin is not None and cur.spin.until():
-                self._resched = True
+            if (cur is None or woke > cur.priority or woke == cur.priority and self._alone
+                    or cur.spin is not None and cur.spin.until()):
+                self._resched = True  # (an equal one ends a slice run alone: the quantum counts again)
         elif self._current is not None and self._current.spin is not None and self._current.spin.until():
             self._resched = True
 
@@ -202,22 +205,31 @@ class Os:
             if th.need == 0:
                 self._advance(th)
                 continue
-            run = min(th.need, th.quantum_left)
-            start = mcu.now
+            q = self._ready[th.priority]
+            # alone at its priority, its quantum ends change nothing (a new quantum each time):
+            # one slice to the end of its need, cut short only by a wake-up (notify)
+            self._alone = alone = len(q) == 1
+            run = th.need if alone else min(th.need, th.quantum_left)
+            self._slice_start = start = mcu.now
             self._resched = False
-            tick = mcu.at(start + run, self._slice_end)
+            tick = mcu.at(start + run, self._slice_end) if run != _FOREVER else None
             yield lambda: self._resched
             mcu.cancel(tick)
             ran = mcu.now - start
+            self._slice_start = None
             th.cpu_ns += ran
             if th.need != _FOREVER:
                 th.need -= ran
-            th.quantum_left -= ran
-            if th.quantum_left <= 0:
-                th.quantum_left = self.quantum_ns
-                q = self._ready[th.priority]
-                if len(q) > 1 and q[0] is th:
-                    q.rotate(-1)  # behind the others of its priority
+            left = th.quantum_left - ran
+            if left <= 0:
+                over = -left % self.quantum_ns  # how far into the quantum it was renewed in while alone
+                if over == 0 and th.need == 0 and len(q) > 1:
+                    left = 0  # its step and its quantum end together: its code runs, the turn passes after
+                else:
+                    left = self.quantum_ns - over
+                    if over == 0 and len(q) > 1 and q[0] is th:
+                        q.rotate(-1)  # its quantum ends now: behind the others of its priority
+            th.quantum_left = left
 
     def _slice_end(self, _arg) -> None:
         self._resched = True
@@ -243,7 +255,12 @@ class Os:
         if not tx:
             r.IER = 0x00  # nothing left to send: no more THRE interrupts
 
+    def cpu_ns(self, th: Thread) -> int:
+        """The core time ``th`` has had, its running slice's so far included."""
+        running = th is self._current and self._slice_start is not None
+        return th.cpu_ns + (self.mcu.now - self._slice_start if running else 0)
+
     def report(self) -> dict:
         return {"switches": self.switches, "idle_ns": self.idle_ns,
-                "threads": {th.name: {"priority": th.priority, "cpu_ns": th.cpu_ns, "runs": th.runs}
+                "threads": {th.name: {"priority": th.priority, "cpu_ns": self.cpu_ns(th), "runs": th.runs}
                             for th in self.threads}}

@@ -106,10 +106,29 @@ def test_a_busy_poller_below_the_workers_costs_them_nothing_and_at_their_level_a
             yield Spin(lambda: False)
 
         os_.CreateThread("poll", poller(), prio)
-        _run(chip, os_, 290 * MS + 1)  # a slice of the poller's ends at 290 ms either way
+        _run(chip, os_, 300 * MS)
         # at its level the poller spins whole quanta in turn: work 0-20, 40-60, 80-90
         assert log == {"work": done}, prio
-        assert os_.threads[-1].cpu_ns == 290 * MS - 50 * MS  # it had the core whenever work had not
+        assert os_.cpu_ns(os_.threads[-1]) == 300 * MS - 50 * MS  # it had the core whenever work had not
+
+
+def test_a_thread_alone_at_its_priority_still_takes_turns_once_another_is_woken_there():
+    # A computes 100 ms alone; B (same priority) is woken at 30 ms: A's quantum (0-20, 20-40)
+    # ends at 40 ms, B runs 40-60 (its 20 ms), A 60-80, A's remaining 20 ms to 100... B done at 60
+    chip, os_ = _os()
+    log = {}
+    flag = []
+
+    def b():
+        yield lambda: bool(flag)
+        yield 20 * MS
+        log["B"] = os_.mcu.now
+
+    os_.CreateThread("A", _compute(os_, log, "A", 100 * MS))
+    os_.CreateThread("B", b())
+    chip.mcu.at(30 * MS, lambda _a: (flag.append(1), os_.notify()))
+    _run(chip, os_, 300 * MS)
+    assert log == {"B": 60 * MS, "A": 120 * MS}
 
 
 def test_a_poller_sees_its_condition_when_it_next_has_the_core():
