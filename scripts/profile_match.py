@@ -87,7 +87,12 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--duration", type=float, default=10.0)
     ap.add_argument("--mode", choices=("inprocess", "multiprocess"), default="inprocess")
+    ap.add_argument("--set", action="append", default=[], metavar="NAME=VALUE",
+                    help="a setting for the match, as robocon match --set (e.g. world.camera.fps=0)")
     args = ap.parse_args()
+    from robocon.sim.settings import parse_assignment
+
+    settings = dict(parse_assignment(a) for a in args.set)
     if args.mode == "multiprocess":
         _multiprocess(args.duration)
         return
@@ -99,7 +104,7 @@ def main() -> None:
     _count_events()
     with tempfile.TemporaryDirectory() as out:
         t0 = time.perf_counter()
-        summary = run_match(MatchConfig(duration_s=args.duration, mode="inprocess", out=out))
+        summary = run_match(MatchConfig(duration_s=args.duration, mode="inprocess", out=out, settings=settings))
         total = time.perf_counter() - t0
     vs = summary["duration_s"]
     print(f"{'part':28} {'ms per virtual s':>16} {'events per virtual s':>21}")

@@ -91,6 +91,9 @@ class Webcam:
 
 
 class EeePc:
+    #: the sensor inputs the chip has of its own (the webcam's USB port, not a pin of the wiring)
+    SENSOR_PORTS = ("camera",)
+
     def __init__(self, name: str = "vision"):
         self.name = name
         self.mcu = Mcu(name)

@@ -97,6 +97,7 @@ class Os:
         self._slice_start = None  # when the running slice began (None: none running)
         self._alone = False  # the running slice was started with no other thread ready at its priority
         self.switches = 0
+        self._dispatched = False
         self.idle_ns = 0
         self._tx = deque()
         self._uart = None
@@ -193,10 +194,11 @@ class Os:
                 self.idle_ns += mcu.now - start
                 continue
             if th is not self._current:
-                if self._current is not None or self.switches:
+                if self._dispatched:  # the first thread of all starts on a fresh core
                     self.switches += 1
                     if self.switch_ns:
                         yield self.switch_ns
+                self._dispatched = True
                 self._current = th
                 th.runs += 1
                 continue  # the switch took time: look again at who should run

@@ -244,6 +244,15 @@ def firmware_fingerprint(spec: str) -> str:
     return digest.hexdigest()
 
 
+def _sensor_ports(wiring: dict) -> list[str]:
+    """Every board's sensor inputs: the wiring's and the chips' own (the laptop's webcam)."""
+    ports = set()
+    for board in wiring["boards"].values():
+        ports.update(board.get("sensors", {}))
+        ports.update(getattr(wiring_mod.chip_class(board["chip"]), "SENSOR_PORTS", ()))
+    return sorted(ports)
+
+
 def _world(config: dict, seed: int):
     from robocon.field.world import World
 
@@ -307,7 +316,7 @@ class Match:
             "quantum_ns": self.quantum,
             "links": [l["name"] for l in self.wiring["links"]] + ["world"],
             "nodes": wiring_mod.node_names(self.wiring) + ["world"],
-            "sensors": sorted({p for b in self.wiring["boards"].values() for p in b.get("sensors", {})}),
+            "sensors": _sensor_ports(self.wiring),
             "settings": self.settings.values,
             "rom": self.rom,
             "rom_fingerprint": {b: rom_mod.fingerprint(r) for b, r in self.rom.items()},

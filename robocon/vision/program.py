@@ -24,6 +24,8 @@ their virtual cost comes from ``cost.py``, and the results are posted when that 
 passed on the laptop's one core, shared by the threads under ``chips/eeepc_os.py``.
 """
 
+import cv2
+
 from robocon.chips.eeepc import CPU_HZ
 from robocon.chips.eeepc_os import Os, Spin
 from robocon.protocols import vision
@@ -97,7 +99,10 @@ class VisionProgram:
 
     # -- frames -------------------------------------------------------------------
     def InitializeCapture(self):
-        """The webcam's capture is opened: frames from now on."""
+        """The webcam's capture is opened: frames from now on. OpenCV runs its routines on the
+        calling thread (``cvSetNumThreads``): the Celeron M has one core, and in a match the
+        host's cores are the other boards'."""
+        cv2.setNumThreads(0)
         self.cam.on_frame = self.os.notify
 
     def cvQueryFrame(self):
