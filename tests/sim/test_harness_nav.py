@@ -236,10 +236,8 @@ def _nav_with_speeds(words):
 
 def test_with_speeds_ready_low_the_nav_frame_goes_word_by_word_and_brings_the_speed_frame():
     h = _nav_with_speeds(motor_box.encode_frame(500, -250, motor_box.FLAG_RIGHT_FIRST))
-    h.run_loop()  # the line's edge is still on its way (a quantum): one select, as before
-    assert h.firmware.speed_frames == 0
     before = len(h.records)
-    h.run_loop()
+    h.run_loop()  # the line fell with the gyro's answer, a quantum before this loop builds its frame
     assert h.firmware.speed_frames == 1 and h.firmware.speed_errors == 0
     main = [r for r in h.records[before:] if r.src == "nav" and r.link == "nav_ssp" and (
             (r.kind == SPI and r.payload[2] == "main") or (r.kind == WIRE and r.payload[1] == "ssel_main"))]
