@@ -12,14 +12,16 @@ tables of 7.3 come from the program's Windows build, VC6 and MFC; docs/VISION.md
 - Threads of one priority take turns of one quantum; a thread whose quantum ends goes
   behind the others ready at its priority (alone there, it runs on with a new quantum).
 - A thread that waits leaves the core; when its wait is over it queues behind the
-  threads ready at its priority.
+  threads ready at its priority, with a new quantum.
 - Every change of the running thread costs ``switch_ns`` of the core's time.
 - The serial driver (COM1's IRQ4) feeds the 16550's transmit FIFO from its buffer, 16
   characters at a time, as Linux's and Windows' 8250/16550 drivers do.
 
-Not modelled: Windows' dynamic boosts (a thread released from a wait, the foreground
-process, the balance set manager's lift of a thread starved for seconds) and the
-interrupt handlers' own cost (microseconds a frame).
+Not modelled: Windows' dynamic boosts (a thread released from a wait, the balance set
+manager's lift of a thread starved for seconds: so a busy poller above the workers would
+starve them for good, and the program's options do not allow one), the quantum charged
+at clock ticks rather than to the nanosecond, and the interrupt handlers' own cost
+(microseconds a frame).
 
 A thread is a generator. What it yields says what it does:
 
@@ -143,6 +145,7 @@ class Os:
             for th in self._waiting:
                 if th.wait():
                     th.wait = None
+                    th.quantum_left = self.quantum_ns  # a thread back from a wait starts a new quantum
                     self._queue(th)
                     top = th.priority if top is None or th.priority > top else top
                 else:

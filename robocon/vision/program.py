@@ -42,9 +42,11 @@ OPTIONS = Section("", {
                                    "multithreaded program (7.3.1)", ("single", "multi")),
     "serial_priority": (-1, "THREAD_PRIORITY_*", "7.3.1/7.3.2: SetThreadPriority(-1) for ProcessCom, as the code passes "
                                                  "it (BELOW_NORMAL; its comment says LOWEST); 0 = NORMAL, Table 7.1's "
-                                                 "slow row", (-2, -1, 0, 1, 2)),
-    "quantum_ms": (20.0, "ms", "Windows XP's quantum on a uniprocessor: 2 clock ticks of 10 ms (Windows Internals, "
-                               "4th ed., ch. 6)", at_least(1.0)),
+                                                 "slow row; above NORMAL a busy poller would starve the workers "
+                                                 "(chips/eeepc_os.py models no anti-starvation lift)", (-2, -1, 0)),
+    "quantum_ms": (60.0, "ms", "Windows XP's quantum on a uniprocessor, 2 clock ticks of 10 ms, tripled for the "
+                               "foreground process (XP's default 'Programs' setting; the measured program was an MFC "
+                               "dialog in front): Windows Internals, 4th ed., ch. 6", at_least(1.0)),
     "switch_us": (5.0, "us", "assumed: a thread switch on a 900 MHz Pentium-M-class core, registers and the "
                              "kernel's bookkeeping", at_least(0.0)),
     "cost_scale": (9.4407, "", "calibrated: Table 7.2's single thread, 150 frames in 24.7 s, from the model cycles "

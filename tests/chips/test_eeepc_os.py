@@ -131,6 +131,27 @@ def test_a_thread_alone_at_its_priority_still_takes_turns_once_another_is_woken_
     assert log == {"B": 60 * MS, "A": 120 * MS}
 
 
+def test_a_thread_back_from_a_wait_has_a_new_quantum():
+    # A computes 20 ms (its step and its quantum end together, B ready), waits; B computes
+    # alone from 20 ms; A is woken at 50 ms: B's quantum (20-40, 40-60) ends at 60, then A
+    # runs its 1 ms on a new quantum, not a spent one: done at 61 ms
+    chip, os_ = _os()
+    log = {}
+    flag = []
+
+    def a():
+        yield 20 * MS
+        yield lambda: bool(flag)
+        yield 1 * MS
+        log["A"] = os_.mcu.now
+
+    os_.CreateThread("A", a())
+    os_.CreateThread("B", _compute(os_, log, "B", 100 * MS))
+    chip.mcu.at(50 * MS, lambda _a: (flag.append(1), os_.notify()))
+    _run(chip, os_, 300 * MS)
+    assert log == {"A": 61 * MS, "B": 121 * MS}
+
+
 def test_a_poller_sees_its_condition_when_it_next_has_the_core():
     chip, os_ = _os()
     log = {}

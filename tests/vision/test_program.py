@@ -7,6 +7,7 @@ import pytest
 
 from robocon.bus.records import CFG, UART
 from robocon.chips.eeepc import CPU_HZ
+from robocon.chips.lpc213x.uart import LSR_OE
 from robocon.field.world import World
 from robocon.protocols import vision
 from robocon.reproduce import experiments as exps
@@ -97,12 +98,14 @@ def test_the_main_board_takes_the_packets_in_vision_mode():
 
 def test_outside_vision_mode_the_characters_are_dropped_and_the_uart_never_overruns():
     h = _main("off")
-    packet = vision.encode(vision.TYPE_RESULT, RESULT)
+    # 20 obstacles: 87 characters, more than the 16-byte FIFO holds
+    packet = vision.encode(vision.TYPE_RESULT, vision.result_payload(None, 0, [(1000 + i, i) for i in range(20)]))
     h.send_serial("vision", "vision", packet)
-    h.run_for(5 * MS)
+    h.run_for(10 * MS)
     fw = h.firmware
     assert fw.vision is None and fw.vision_packets == 0
-    assert fw.vision_dropped == len(packet) and fw.vision_overruns == 0
+    assert fw.vision_dropped == len(packet)  # every character taken out of the FIFO
+    assert not h.regs.U0LSR & LSR_OE  # the UART itself saw no overrun
 
 
 def test_a_longest_packet_back_to_back_does_not_overrun_the_16_byte_fifo():
@@ -112,4 +115,5 @@ def test_a_longest_packet_back_to_back_does_not_overrun_the_16_byte_fifo():
     h.send_serial("vision", "vision", vision.encode(vision.TYPE_RESULT, vision.result_payload(None, 0, many)))
     h.run_for(30 * MS)
     fw = h.firmware
-    assert fw.vision_overruns == 0 and fw.vision_packets == 1 and fw.vision["obstacles"] == many
+    assert fw.vision_packets == 1 and fw.vision["obstacles"] == many
+    assert fw.vision_overruns == 0 and not h.regs.U0LSR & LSR_OE

@@ -4,8 +4,11 @@ import json
 
 import pytest
 
+from robocon.chips.eeepc import CPU_HZ
 from robocon.cli import main
 from robocon.reproduce import experiments as exps
+from robocon.vision import cost
+from robocon.vision.program import OPTIONS
 
 
 @pytest.fixture(scope="module")
@@ -21,9 +24,9 @@ def test_the_single_loop_takes_whole_frame_periods_of_its_calibrated_compute(tab
     single = next(r for r in t72["rows"] if r["architecture"] == "single")
     assert single["thesis"] == {"s_150_frames": 24.7}
     # calibrated: 24.7 s / 150 = 164.7 ms of compute a pass, between 4 and 5 periods of the 30 fps
-    # webcam; each pass waits for a frame finished after it asks: 5 periods, and the first frame's
-    # own period before the first pass: (150 x 5 + 1) / 30 s
-    assert single["robocon"]["s_150_frames"] == pytest.approx((150 * 5 + 1) / 30, abs=0.01)
+    # webcam; each pass waits for a frame finished after it asks, so passes start 5 periods apart:
+    # the first frame at 1/30 s, 149 passes of 5 periods, the last pass's compute
+    assert single["robocon"]["s_150_frames"] == pytest.approx((1 + 149 * 5) / 30 + 24.7 / 150, abs=0.005)
 
 
 def test_the_rows_come_in_the_thesis_order(tables):
@@ -31,7 +34,13 @@ def test_the_rows_come_in_the_thesis_order(tables):
     s = {r["serial_priority"]: r["robocon"]["s_150_frames"] for r in t71["rows"]}
     assert s["NORMAL"] > 1.3 * s["LOWEST"]  # the thesis: 45.1 against 27.4, 1.65
     a = {r["architecture"]: r["robocon"]["s_150_frames"] for r in t72["rows"]}
-    assert a["multi"] > a["single"]  # the thesis: 27.4 against 24.7
+    # the thesis: 27.4 against 24.7. By hand: the multithreaded pass is the single loop's
+    # 164.7 ms and two frame copies of the cost table (230 400 cycles each, 2.4 ms at the
+    # calibrated scale), 169.5 ms: past 5 periods of 33.3 ms, so 6
+    copy_s = cost.step_cycles()["cvCopy"] * OPTIONS.settings["cost_scale"].default / CPU_HZ
+    multi_pass = 24.7 / 150 + 2 * copy_s
+    assert 5 / 30 < multi_pass < 6 / 30
+    assert a["multi"] == pytest.approx((1 + 149 * 6) / 30 + multi_pass, abs=0.005) and a["multi"] > a["single"]
     assert t71["rows"][1]["robocon"] == t72["rows"][1]["robocon"]  # the same program: multi, serial at -1
     for table in (t71, t72):
         thesis = {tuple(r.items())[0]: r["s_150_frames"] for r in exps.thesis()[table["table"]]["rows"]}
