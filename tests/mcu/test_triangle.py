@@ -165,3 +165,25 @@ def test_the_build_option_picks_the_update():
     assert MakeLineUpdate(ROM, {"localisation": "none", "fls_form": "arc"}) is None
     single = MakeLineUpdate(ROM, {"localisation": "single_vote", "outside_r_mm": 50.0})
     assert isinstance(single, SingleBasisUpdate) and single.vote and single.outside_r == 50.0
+
+
+def test_table_4_3s_entry_order_is_the_triangles_geometry_in_every_sector():
+    # the firmware's transcription of Table 4.3 (ENTRY_ORDER): a robot advancing at any heading
+    # inside a sector meets a horizontal line with the pair sensor farthest along y first (the
+    # one farthest along x for a vertical line), worked from the world's triangle (sensor 1
+    # ahead, 2 left, 3 right)
+    from robocon.field.fibre import triangle_positions
+    from robocon.mcu_main.triangle import ENTRY_ORDER
+
+    corners = triangle_positions(50.0, (0.0, 0.0))
+    for sector in range(12):
+        for step in range(1, 30):
+            th = radians(30 * sector + step)
+            world = [(ax * cos(th) - ay * sin(th), ax * sin(th) + ay * cos(th)) for ax, ay in corners]
+            along = (1 if cos(th) > 0 else -1, 1 if sin(th) > 0 else -1)
+            pairs = (horizontalTable[sector], verticalTable[sector])
+            got = []
+            for axis, pair in ((1, pairs[0]), (0, pairs[1])):
+                a, b = pair // 10, pair % 10
+                got.append(tuple(sorted((a, b), key=lambda i: -along[axis] * world[i - 1][axis])))
+            assert tuple(got) == ENTRY_ORDER[sector] == TABLE_4_3[sector], (sector, step)
