@@ -41,15 +41,16 @@ def _packets(data: bytes) -> list:
     return out
 
 
-@pytest.fixture(scope="module")
-def laptop():
-    h = BoardHarness("vision", world_config=CONFIG, quantum_us=1000)
+def _laptop(architecture: str) -> BoardHarness:
+    h = BoardHarness("vision", world_config=CONFIG, quantum_us=1000, rom={"build": {"architecture": architecture}})
     h.sample("camera", _scene(), FRAME_T)
     h.run_until(400 * MS)
     return h
 
 
-def test_a_frame_injected_on_the_webcam_comes_out_as_a_result_packet(laptop):
+@pytest.mark.parametrize("architecture", ["single", "multi"])
+def test_a_frame_injected_on_the_webcam_comes_out_as_a_result_packet(architecture):
+    laptop = _laptop(architecture)
     packets = _packets(laptop.sent_bytes("vision"))
     assert len(packets) == 1 and packets[0][0] == vision.TYPE_RESULT  # one frame, one packet
     result = vision.parse_result(packets[0][1])
@@ -58,10 +59,15 @@ def test_a_frame_injected_on_the_webcam_comes_out_as_a_result_packet(laptop):
     assert result["lines"] >= 1  # the field's lines ahead of the start of our half
 
 
-def test_the_packet_leaves_when_the_loop_has_paid_for_the_frame(laptop):
+@pytest.mark.parametrize("architecture", ["single", "multi"])
+def test_the_packet_leaves_when_the_program_has_paid_for_the_frame(architecture):
+    laptop = _laptop(architecture)
     first = min(r.t_ns for r in laptop.sent("vision", kind=UART) if not r.flags & CFG)
-    # the grab ends at the frame (the loop was waiting for it), then the single loop's compute
-    assert SINGLE_LOOP_NS <= first - FRAME_T <= SINGLE_LOOP_NS + 1 * MS
+    # the grab ends at the frame (the program was waiting for it), then the single loop's
+    # compute; the threads also pay the two helpers' copies of the frame (the cost table's)
+    copies = 0 if architecture == "single" else 2 * cost.step_cycles()["cvCopy"] * OPTIONS.settings[
+        "cost_scale"].default / CPU_HZ * S
+    assert SINGLE_LOOP_NS + copies <= first - FRAME_T <= SINGLE_LOOP_NS + copies + 1 * MS
 
 
 def test_no_frame_no_packet():
