@@ -146,9 +146,7 @@ def vision_packet(ptype: int, payload: bytes) -> dict:
         except IndexError:
             out["error"] = "short RESULT payload"
             return out
-        out["block"] = list(result["block"]) if result["block"] is not None else None
-        out["lines"] = result["lines"]
-        out["obstacles"] = [list(o) for o in result["obstacles"]]
+        out.update(vision.result_json(result))
     return out
 
 

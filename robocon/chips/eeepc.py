@@ -23,7 +23,9 @@ from robocon.chips.registers import build_register_file
 UART_CLOCK_HZ = 1_843_200
 CPU_HZ = 900_000_000
 COM1_IRQ = 4
-PORTS = ("COM1", "camera")
+#: the sensor inputs the chip has of its own (the webcam's USB port, not a pin of the wiring)
+SENSOR_PORTS = ("camera",)
+PORTS = ("COM1", *SENSOR_PORTS)
 
 
 class _Pic:
@@ -73,7 +75,7 @@ class Webcam:
         self.scene = None
         self.render = None
         self.on_frame = None
-        mcu.add_port("camera", self._arrive)
+        mcu.add_port(SENSOR_PORTS[0], self._arrive)
 
     def _arrive(self, scene) -> None:
         self.frame_t = self.mcu.now
@@ -91,8 +93,7 @@ class Webcam:
 
 
 class EeePc:
-    #: the sensor inputs the chip has of its own (the webcam's USB port, not a pin of the wiring)
-    SENSOR_PORTS = ("camera",)
+    SENSOR_PORTS = SENSOR_PORTS
 
     def __init__(self, name: str = "vision"):
         self.name = name

@@ -129,12 +129,10 @@ class Os:
         """A device changed what a thread may wait on (a frame arrived): end the waits that are
         over, and take the core from the running thread if one of them outranks it."""
         woke = self._end_waits()
-        if woke is not None:
-            cur = self._current
-            if (cur is None or woke > cur.priority or woke == cur.priority and self._alone
-                    or cur.spin is not None and cur.spin.until()):
-                self._resched = True  # (an equal one ends a slice run alone: the quantum counts again)
-        elif self._current is not None and self._current.spin is not None and self._current.spin.until():
+        cur = self._current
+        # an equal one woken ends a slice run alone: the quantum counts again
+        if (woke is not None and (cur is None or woke > cur.priority or woke == cur.priority and self._alone)
+                or cur is not None and cur.spin is not None and cur.spin.until()):
             self._resched = True
 
     def _end_waits(self) -> int | None:

@@ -34,32 +34,38 @@ def stored(obj, attr: str, mask: int) -> tuple:
     return (lambda: getattr(obj, attr), lambda v: setattr(obj, attr, v & mask))
 
 
-def _counted(write, writes: list):
-    def setter(_self, v):
-        writes[0] += 1
-        write(v)
-
-    return setter
-
-
-def build_register_file(chip_name: str, tables: list[dict], writes: list | None = None) -> object:
+def build_register_file(chip_name: str, tables: list[dict], guard: tuple | None = None) -> object:
     """Return an object whose attributes are the registers of all ``tables``.
 
-    With ``writes`` (a one-element list), every register write adds one to ``writes[0]``
-    before its side effects: a peripheral that must see two writes on consecutive bus
-    cycles (the LPC213x PLL feed) compares the count."""
+    With ``guard = (register, on_other_write)`` the file can be armed (``arm``): while it is,
+    a write to any register but ``register`` first calls ``on_other_write()``. A peripheral
+    that must see two writes on consecutive bus cycles (the LPC213x PLL feed) arms it at the
+    first; a plain file's writes pay nothing for it (the armed one is a subclass the object
+    is switched to, and back)."""
     namespace: dict[str, object] = {"__slots__": ()}
+    writes: dict[str, object] = {}
     for table in tables:
         for name, (read, write) in table.items():
             if name in namespace:
                 raise ValueError(f"{chip_name}: register {name} defined twice")
             getter = (lambda _self, _r=read: _r()) if read else _wo(name)
-            if not write:
-                setter = _ro(name)
-            elif writes is not None:
-                setter = _counted(write, writes)
-            else:
-                setter = lambda _self, v, _w=write: _w(v)  # noqa: E731
+            setter = _ro(name) if not write else (lambda _self, v, _w=write: _w(v))
             namespace[name] = property(getter, setter)
+            if write:
+                writes[name] = (getter, write)
     cls = type(f"{chip_name}Registers", (), namespace)
+    cls._plain = cls._armed = cls
+    if guard is not None:
+        register, on_other = guard
+        armed = {"__slots__": ()}
+        for name, (getter, write) in writes.items():
+            if name != register:
+                armed[name] = property(getter, lambda _self, v, _w=write: (on_other(), _w(v)))
+        cls._armed = type(f"{chip_name}ArmedRegisters", (cls,), armed)
+        cls._armed._plain, cls._armed._armed = cls, cls._armed
     return cls()
+
+
+def arm(regs, on: bool) -> None:
+    """Arm (or disarm) a register file built with a ``guard``."""
+    regs.__class__ = regs._armed if on else regs._plain

@@ -50,14 +50,6 @@ OPTIONS = Section.join("", fls.OPTIONS, triangle.OPTIONS, single_basis.OPTIONS, 
 START_POLLS = 2
 
 
-def _listed(result: dict | None) -> dict | None:
-    """A RESULT as the summary's JSON keeps it (lists, not tuples)."""
-    if result is None:
-        return None
-    return {"block": list(result["block"]) if result["block"] else None, "lines": result["lines"],
-            "obstacles": [list(o) for o in result["obstacles"]]}
-
-
 def _ticks(seconds: float) -> int:
     return round(PCLK_HZ * seconds)
 
@@ -308,7 +300,8 @@ class MainFirmware:
             "timeouts": self.timeouts,
             "mech_status": list(self.mech_status) if self.mech_status else None,
             "vision": {"mode": self.vision_mode, "packets": self.vision_packets, "dropped": self.vision_dropped,
-                       "overruns": self.vision_overruns, "last": _listed(self.vision)},
+                       "overruns": self.vision_overruns,
+                       "last": vision.result_json(self.vision) if self.vision is not None else None},
             "line_updates": dict(self.line_update.counts) if self.line_update is not None else None,
             "fls_snaps": self.fls.snaps,
             "fibre_lost": self.fibre.lost,

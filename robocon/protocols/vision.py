@@ -32,6 +32,12 @@ def result_payload(block: tuple[int, int] | None, lines: int, obstacles) -> byte
     return out
 
 
+def result_json(result: dict) -> dict:
+    """A ``parse_result`` as JSON keeps it: block [x, y] or None, lines, obstacles [[x, y], ...]."""
+    return {"block": list(result["block"]) if result["block"] is not None else None, "lines": result["lines"],
+            "obstacles": [list(o) for o in result["obstacles"]]}
+
+
 def parse_result(payload: bytes) -> dict:
     s16 = lambda i: int.from_bytes(payload[i : i + 2], "big", signed=True)  # noqa: E731
     n = payload[6]

@@ -72,9 +72,6 @@ def _to_robot(px, py, rx, ry):
     return px - rx, py - ry
 
 
-_line_mask = searchbox.TargetMask  # the program's target pixels: the white lines on a bare field
-
-
 def _centroid(mask, guess, half=CENTROID_HALF_PX, rounds=5):
     u, v = float(guess[0]), float(guess[1])
     h, w = mask.shape
@@ -193,7 +190,7 @@ def build() -> dict:
                 busiest = rows if busiest is None else np.maximum(busiest, rows)
         world.pose({"robot": (rx, ry, 0.0)}, home)
         R, C = camera_axes(rx, ry, 0.0, cam)
-        mask = _line_mask(world.render_camera(0))
+        mask = searchbox.TargetMask(world.render_camera(0))
         if sparse:
             a_widths, d_widths = _line_widths(world, R, C, mask, rx, ry)
             _merge_max(across, a_widths)
@@ -211,7 +208,7 @@ def build() -> dict:
     for rx, ry, floor_mask, crossings in views:  # 2: a block on each crossing: its width by its bottom row
         for gx, gy in crossings:
             world.pose({"robot": (rx, ry, 0.0)}, {**home, BLOCK: (gx, gy, None)})
-            only = _line_mask(world.render_camera(0)) & ~floor_mask
+            only = searchbox.TargetMask(world.render_camera(0)) & ~floor_mask
             if only.any():
                 bottom = int(np.nonzero(only.any(axis=1))[0].max())
                 if bottom < h - 1:  # wholly in view
@@ -229,7 +226,6 @@ def build() -> dict:
         "complex_edges": [round(COMPLEX_MARGIN * float(v), 2) for v in busiest],
         "floor": floor,
     }
-    world.pose({"robot": (ORIGIN[0], ORIGIN[1], 0.0)}, home)
     return data
 
 

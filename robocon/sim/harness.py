@@ -78,7 +78,6 @@ class BoardHarness:
         spec = self._link(link)
         node = spec["from"].partition(":")[0]
         self._peer(node).add(Record(self._at(t_ns), WIRE, link, node, 0, (level, "")))
-        self.hub.wake(node, self._at(t_ns))
 
     def load_spi(self, link: str, slave: str, words, t_ns: int | None = None, bits: int = 16, mode: int = 0) -> None:
         """A remote SPI slave loads ``words`` into its transmit FIFO."""
@@ -86,7 +85,6 @@ class BoardHarness:
         peer = self._peer(slave if slave in self.peers else self._slave_node(link, slave))
         for w in words:
             peer.add(Record(t, SPI, link, peer.name, LOAD, (0, w, slave, bits, mode)))
-        self.hub.wake(peer.name, t)
 
     def send_serial(self, link: str, node: str, data: bytes, t_ns: int | None = None, baud: int = 115200,
                     lcr: int = 0x03, kind: int | None = None) -> None:
@@ -99,7 +97,6 @@ class BoardHarness:
         step = frame_time_ns(baud, lcr)
         for i, value in enumerate(data):
             peer.add(Record(t + i * step, kind, link, node, 0, (value, baud, lcr)))
-        self.hub.wake(node, t)
 
     # -- reading -------------------------------------------------------------------
     def sent(self, link: str | None = None, kind: int | None = None, flags: int | None = None) -> list[Record]:

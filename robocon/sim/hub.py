@@ -69,12 +69,6 @@ class Hub:
         self._watch = DeathWatch(remote) if remote else None
         self.stop_signal = None  # set by request_stop; run() stops before the next quantum
 
-    def wake(self, name: str, t_ns: int) -> None:
-        """Node ``name`` has something to do at ``t_ns`` it did not say when last run (a test
-        harness queued a peer's record): run it in that quantum."""
-        if t_ns < self._next[name]:
-            self._next[name] = t_ns
-
     def _reached(self) -> int:
         return self.now
 

@@ -76,16 +76,19 @@ def draw_trajectory(log_path, capture_path, png_path) -> Path:
 
 def vision_results(capture_path, link: str = "vision", node: str = "vision"):
     """(t_ns, result) of each whole RESULT packet the laptop sent in the capture, in time
-    order, as the main board's parser reads it (protocols/vision.py)."""
-    from robocon.bus.records import CFG, UART
-    from robocon.protocols import vision
+    order, as `capture show` names them (bus/decode.py): block (x, y) or None, lines,
+    obstacles [(x, y), ...], robot frame, mm."""
+    from robocon.bus.decode import FrameDecoder
 
-    parser = vision.Parser()
+    decoder = FrameDecoder()
     for rec in CaptureReader(capture_path):
-        if rec.link == link and rec.src == node and rec.kind == UART and not rec.flags & CFG:
-            packet = parser.feed(rec.payload[0])
-            if packet is not None and packet[0] == vision.TYPE_RESULT:
-                yield rec.t_ns, vision.parse_result(packet[1])
+        if rec.link != link or rec.src != node:
+            continue
+        for frame in decoder.feed(rec):
+            if frame.get("type") == "RESULT" and "error" not in frame:
+                block = tuple(frame["block"]) if frame["block"] is not None else None
+                yield rec.t_ns, {"block": block, "lines": frame["lines"],
+                                 "obstacles": [tuple(o) for o in frame["obstacles"]]}
 
 
 def mark_findings(frame, result: dict, camera) -> None:

@@ -62,7 +62,9 @@ class PlaybackNode:
             out.append(queue.popleft())
         if queue:
             return out, queue[0].t_ns
-        return out, (feed.horizon if feed is not None else NEVER)
+        # fed from a capture: its next record is at the feed's horizon; fed by hand (a test's
+        # harness, which may queue a record at any time): looked at again every quantum
+        return out, (feed.horizon if feed is not None else t1)
 
 
 class PlaybackWorld:

@@ -48,7 +48,12 @@ class ReferenceTable:
         self.fangkuai = data["fangkuai"]  # (near, far) px
         self.min_px = data["min_px"]
         self.camera_x_mm = data["camera"]["mount_x_mm"]  # the lens's foot on the floor, ahead of the centre
-        self.triangles = _triangulate(self.points[:, :2])  # (n, 3) indices of the reference points
+        self.triangles = tri = _triangulate(self.points[:, :2])  # (n, 3) indices of the reference points
+        # each triangle's corner a and edges a->b, a->c in the image, and their determinant (fixed)
+        p = self.points
+        self._a = p[tri[:, 0], :2]
+        self._v0, self._v1 = p[tri[:, 1], :2] - self._a, p[tri[:, 2], :2] - self._a
+        self._det = self._v0[:, 0] * self._v1[:, 1] - self._v0[:, 1] * self._v1[:, 0]
         self._rows: dict = {}  # x_mm -> row_ahead's answer
 
     def trans2real2(self, u: float, v: float, mode: int = MODE_BLOCK) -> tuple[float, float]:
@@ -80,12 +85,8 @@ class ReferenceTable:
     def triangle_of(self, u: float, v: float) -> tuple[int, np.ndarray]:
         """(index, barycentric weights) of the triangle that holds (u, v): all three weights >= 0;
         outside the table, the triangle it lies least outside."""
-        p = self.points
-        tri = self.triangles
-        a, b, c = p[tri[:, 0], :2], p[tri[:, 1], :2], p[tri[:, 2], :2]
-        v0, v1 = b - a, c - a
-        d = np.array([u, v]) - a
-        det = v0[:, 0] * v1[:, 1] - v0[:, 1] * v1[:, 0]
+        v0, v1, det = self._v0, self._v1, self._det
+        d = np.array([u, v]) - self._a
         l1 = (d[:, 0] * v1[:, 1] - d[:, 1] * v1[:, 0]) / det
         l2 = (v0[:, 0] * d[:, 1] - v0[:, 1] * d[:, 0]) / det
         bary = np.column_stack([1.0 - l1 - l2, l1, l2])

@@ -73,10 +73,12 @@ class VisionProgram:
         self.packets = 0  # RESULT packets handed to the serial driver
         self.grabbed = 0
         self.result = None  # (frame number, block, lines, obstacles) of the newest frame done
-        self.first_grab_ns = None
         self.done_ns = []  # virtual time each frame's results were posted
-        self._shared = None  # multithreaded: (frame number, frame) handed to the helper threads
+        # multithreaded: (frame number, frame, its target mask) handed to the helper threads,
+        # the frame number each helper has finished, and what they found
+        self._shared = None
         self._helpers_done = {}
+        self._lines, self._obstacles = 0, []
 
     # -- the serial port (7.3.3's Linux port functions) -------------------------
     def OpenAdrPort(self):
@@ -111,8 +113,6 @@ class VisionProgram:
         """Wait for the next frame the webcam finishes, copy it out: the BGR frame."""
         asked = self.mcu.now
         yield lambda: self.cam.frame_t > asked
-        if self.first_grab_ns is None:
-            self.first_grab_ns = self.mcu.now
         self.grabbed += 1
         frame = self.cam.retrieve()
         yield self.cost["cvQueryFrame"]
@@ -125,8 +125,7 @@ class VisionProgram:
 
     # -- the searches, each charged its cost -------------------------------------
     def _searchbox(self, frame, mask):
-        point = searchbox.FindBlock(frame, self.table, mask=mask)
-        block = None if point is None else self.table.trans2real2(point[0], point[1], 1)
+        block = searchbox.SearchBox(frame, self.table, mask=mask)
         yield self.cost["SearchBox"]
         return block
 
@@ -156,9 +155,9 @@ class VisionProgram:
         while True:
             frame = yield from self.cvQueryFrame()
             n = self.grabbed
-            self._mask = searchbox.TargetMask(frame)
-            self._shared = (n, frame)
-            block = yield from self._searchbox(frame, self._mask)
+            mask = searchbox.TargetMask(frame)
+            self._shared = (n, frame, mask)
+            block = yield from self._searchbox(frame, mask)
             yield lambda: self._helpers_done.get("avoid") == n and self._helpers_done.get("localize") == n
             self._post(n, block, self._lines, self._obstacles)
 
@@ -166,12 +165,12 @@ class VisionProgram:
         done = 0
         while True:
             yield lambda: self._shared is not None and self._shared[0] > done
-            n, frame = self._shared
+            n, frame, mask = self._shared
             yield self.cost["cvCopy"]  # its own copy: the frame is the capture's, the next grab overwrites it
             if name == "avoid":
                 self._obstacles = yield from self._avoid(frame)
             else:
-                self._lines = yield from self._localize(frame, self._mask)
+                self._lines = yield from self._localize(frame, mask)
             done = n
             self._helpers_done[name] = n
 

@@ -213,13 +213,14 @@ def _widest(s: np.ndarray, axis: int):
 
 
 # -- the whole search -----------------------------------------------------------------
-def SearchBox(frame: np.ndarray, table, stages: dict | None = None):
+def SearchBox(frame: np.ndarray, table, stages: dict | None = None, mask: np.ndarray | None = None):
     """7.2.1 on one webcam frame: the block's (x_mm, y_mm) in robot coordinates, or None.
 
     ``table`` is the reference table (calibration.ReferenceTable: the run filters'
     thresholds and trans2real2). With a dict as ``stages``, each step's image is left in it
-    under its function's name (Fig. 7.3 and 7.5 show them), and the image point as "judge"."""
-    point = FindBlock(frame, table, stages)
+    under its function's name (Fig. 7.3 and 7.5 show them), and the image point as "judge".
+    ``mask``: the frame's TargetMask when the caller has it already."""
+    point = FindBlock(frame, table, stages, mask)
     if point is None:
         return None
     return table.trans2real2(point[0], point[1], 1)

@@ -33,7 +33,7 @@ from robocon.chips.lpc213x.timer import Timer
 from robocon.chips.lpc213x.uart import Uart
 from robocon.chips.lpc213x.vic import Vic
 from robocon.chips.lpc213x.wdt import Watchdog
-from robocon.chips.registers import build_register_file
+from robocon.chips.registers import arm, build_register_file
 
 FOSC_HZ = 11_059_200  # the boards' crystal (thesis 3.5.2)
 P1_PINS = 0xFFFF0000  # LPC213x port 1 has P1.16 .. P1.31
@@ -53,8 +53,10 @@ class Lpc213x:
         self.name = name
         self.on_reset = None
         self.mcu = mcu = Mcu(name)
-        writes = [0]  # every register write (registers.py): the PLL feed's two must be consecutive
-        self.sysctl = SystemControl(name, fosc_hz, self._clock_changed, lambda: (mcu.now, writes[0]))
+        # the PLL feed's two writes must be consecutive: after the 0xAA the register file is armed,
+        # and any other write voids the feed (registers.py)
+        self.sysctl = SystemControl(name, fosc_hz, self._clock_changed, lambda: mcu.now,
+                                    lambda on: arm(self.regs, on))
         pclk = self.sysctl.pclk
         self.pinsel = PinConnect()
         self.vic = v = Vic(mcu)
@@ -92,7 +94,7 @@ class Lpc213x:
                 self.pwm.registers(),
                 self.wdt.registers(),
             ],
-            writes,
+            ("PLLFEED", self.sysctl.void_feed),
         )
 
     @property

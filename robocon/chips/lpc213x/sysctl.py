@@ -43,6 +43,7 @@ VPB_DIVIDE = {0: 4, 1: 1, 2: 2}  # VPBDIV code -> CCLK / PCLK
 class SystemControl:
     __slots__ = (
         "_aa",
+        "arm",
         "_cfg",
         "_con",
         "_connected",
@@ -60,9 +61,12 @@ class SystemControl:
         "vpbdiv",
     )
 
-    def __init__(self, name: str, fosc_hz: int, on_clock=None, now=lambda: (0, 0)):
+    def __init__(self, name: str, fosc_hz: int, on_clock=None, now=lambda: 0, arm=lambda on: None):
         self.name = name
-        self.now = now  # (virtual time, register writes so far): the feed's two writes must be consecutive
+        self.now = now  # virtual time: the feed's two writes must be at one instant
+        # arm(True): any other register write voids the feed (void_feed) until arm(False): the
+        # register file's guard (registers.py), so the feed's two writes are consecutive
+        self.arm = arm
         self.fosc = int(fosc_hz)
         self.on_clock = on_clock
         self.pllcon = self.pllcfg = 0  # as written
@@ -80,10 +84,10 @@ class SystemControl:
     def _feed(self, v):
         v &= 0xFF
         if v == FEED_1:
-            self._aa = self.now()  # the time and the write count of the 0xAA
+            self._aa = self.now()  # the time of the 0xAA
+            self.arm(True)
             return
-        t, writes = self.now()
-        if self._aa is not False and self._aa == (t, writes - 1) and v == FEED_2:
+        if self._aa is not False and self._aa == self.now() and v == FEED_2:
             was_locked = self._locked()
             if self._connected and self.pllcfg != self._cfg and self.pllcon & PLLC:
                 raise FirmwareFault(f"{self.name}: PLLCFG changed at a feed while the PLL is connected "
@@ -91,7 +95,12 @@ class SystemControl:
             self._con, self._cfg = self.pllcon, self.pllcfg
             self._connected = self._con & (PLLE | PLLC) == PLLE | PLLC and was_locked
             self._update()
+        self.void_feed()
+
+    def void_feed(self) -> None:
+        """No feed in progress: a write between the 0xAA and the 0x55 breaks it."""
         self._aa = False
+        self.arm(False)
 
     def _locked(self) -> bool:
         return bool(self._con & PLLE)
