@@ -25,6 +25,13 @@ def _compute(os_, log, name, ns):
     log[name] = os_.mcu.now
 
 
+def _event_at(chip, os_, t_ns) -> list:
+    """A device event at ``t_ns`` (a frame arriving) that sets a flag and tells the OS: the flag."""
+    flag = []
+    chip.mcu.at(t_ns, lambda _a: (flag.append(1), os_.notify()))
+    return flag
+
+
 def test_win32_priorities_from_the_values_setthreadpriority_takes():
     assert [priority_of(v) for v in (2, 1, 0, -1, -2)] == [10, 9, 8, 7, 6]  # NORMAL_PRIORITY_CLASS base 8
     assert priority_of(15) == 15 and priority_of(-15) == 1
@@ -56,7 +63,7 @@ def test_each_switch_costs_the_core_its_time():
 def test_a_thread_woken_at_a_higher_priority_takes_the_core_at_once():
     chip, os_ = _os()
     log = {}
-    flag = []
+    flag = _event_at(chip, os_, 30 * MS)  # a device event (a frame arriving) at 30 ms tells the OS
 
     def high():
         yield lambda: bool(flag)
@@ -66,12 +73,6 @@ def test_a_thread_woken_at_a_higher_priority_takes_the_core_at_once():
 
     os_.CreateThread("low", _compute(os_, log, "low", 100 * MS), 0)
     os_.CreateThread("high", high(), 2)
-
-    def device(_arg):  # a device event (a frame arriving) at 30 ms tells the OS
-        flag.append(1)
-        os_.notify()
-
-    chip.mcu.at(30 * MS, device)
     _run(chip, os_, 300 * MS)
     # high waits from 0; at 30 ms it preempts low, runs 10 ms; low ends 10 ms later than alone
     assert log == {"woken": 30 * MS, "high": 40 * MS, "low": 110 * MS}
@@ -80,7 +81,7 @@ def test_a_thread_woken_at_a_higher_priority_takes_the_core_at_once():
 def test_a_lower_priority_thread_runs_only_while_the_higher_waits():
     chip, os_ = _os()
     log = {}
-    flag = []
+    flag = _event_at(chip, os_, 50 * MS)
 
     def high():
         yield 5 * MS
@@ -90,7 +91,6 @@ def test_a_lower_priority_thread_runs_only_while_the_higher_waits():
 
     os_.CreateThread("high", high(), 2)
     os_.CreateThread("low", _compute(os_, log, "low", 60 * MS), -1)
-    chip.mcu.at(50 * MS, lambda _a: (flag.append(1), os_.notify()))
     _run(chip, os_, 300 * MS)
     # low: 45 ms in 5 .. 50, preempted for 50 .. 55, its last 15 ms to 70 ms
     assert log == {"high": 55 * MS, "low": 70 * MS}
@@ -117,7 +117,7 @@ def test_a_thread_alone_at_its_priority_still_takes_turns_once_another_is_woken_
     # ends at 40 ms, B runs 40-60 (its 20 ms), A 60-80, A's remaining 20 ms to 100... B done at 60
     chip, os_ = _os()
     log = {}
-    flag = []
+    flag = _event_at(chip, os_, 30 * MS)
 
     def b():
         yield lambda: bool(flag)
@@ -126,7 +126,6 @@ def test_a_thread_alone_at_its_priority_still_takes_turns_once_another_is_woken_
 
     os_.CreateThread("A", _compute(os_, log, "A", 100 * MS))
     os_.CreateThread("B", b())
-    chip.mcu.at(30 * MS, lambda _a: (flag.append(1), os_.notify()))
     _run(chip, os_, 300 * MS)
     assert log == {"B": 60 * MS, "A": 120 * MS}
 
@@ -137,7 +136,7 @@ def test_a_thread_back_from_a_wait_has_a_new_quantum():
     # runs its 1 ms on a new quantum, not a spent one: done at 61 ms
     chip, os_ = _os()
     log = {}
-    flag = []
+    flag = _event_at(chip, os_, 50 * MS)
 
     def a():
         yield 20 * MS
@@ -147,7 +146,6 @@ def test_a_thread_back_from_a_wait_has_a_new_quantum():
 
     os_.CreateThread("A", a())
     os_.CreateThread("B", _compute(os_, log, "B", 100 * MS))
-    chip.mcu.at(50 * MS, lambda _a: (flag.append(1), os_.notify()))
     _run(chip, os_, 300 * MS)
     assert log == {"A": 61 * MS, "B": 121 * MS}
 

@@ -97,7 +97,7 @@ def test_the_crossings_found_in_the_image_are_where_the_pinhole_puts_them():
     R, C = camera_axes(cc.ORIGIN[0], cc.ORIGIN[1], 0.0, w.config["camera"])
     checked = 0
     w.pose({"robot": (cc.ORIGIN[0], cc.ORIGIN[1], 0.0)}, dict(w.block_positions()))
-    mask = cc._line_mask(w.render_camera(0))
+    mask = searchbox.TargetMask(w.render_camera(0))
     for (gx, gy), guess in cc._crossings_in_view(w, R, C):
         found = cc._centroid(mask, guess)
         if found is not None:

@@ -22,12 +22,15 @@ AHEAD, LEFT = 1000.0, 100.0  # the block, in robot coordinates
 FRAME_T = 40 * MS
 #: the single loop's compute a frame: the calibration makes it Table 7.2's 24.7 s / 150 frames
 SINGLE_LOOP_NS = exps.thesis()["table-7.2"]["rows"][0]["s_150_frames"] / 150 * S
+#: a frame copied (cvCopy): 3 cycles a pixel of 320 x 240 (docs/VISION.md's table) at the calibrated
+#: 9.44 model cycles a core cycle, 900 MHz: 230 400 x 9.44 / 0.9 GHz = 2.42 ms
+COPY_NS = 2.42 * MS
 
 
-def _scene():
+def _scene(ahead=AHEAD, left=LEFT):
     world = World(CONFIG, seed=0)
     parked = {name: (200.0 + 250.0 * i, 4600.0, None) for i, name in enumerate(world.block_positions())}
-    world.pose({"robot": POSE}, {**parked, "white_own_1": (POSE[0] + AHEAD, POSE[1] + LEFT, None)})
+    world.pose({"robot": POSE}, {**parked, "white_own_1": (POSE[0] + ahead, POSE[1] + left, None)})
     return world.scene()
 
 
@@ -65,8 +68,7 @@ def test_the_packet_leaves_when_the_program_has_paid_for_the_frame(architecture)
     first = min(r.t_ns for r in laptop.sent("vision", kind=UART) if not r.flags & CFG)
     # the grab ends at the frame (the program was waiting for it), then the single loop's
     # compute; the threads also pay the two helpers' copies of the frame (the cost table's)
-    copies = 0 if architecture == "single" else 2 * cost.step_cycles()["cvCopy"] * OPTIONS.settings[
-        "cost_scale"].default / CPU_HZ * S
+    copies = 0 if architecture == "single" else 2 * COPY_NS
     assert SINGLE_LOOP_NS + copies <= first - FRAME_T <= SINGLE_LOOP_NS + copies + 1 * MS
 
 
@@ -81,6 +83,29 @@ def test_the_cost_scale_is_calibrated_on_table_7_2s_single_thread_alone():
     assert row["architecture"] == "single"
     scale = cost.calibrated_scale(row["s_150_frames"], 150, CPU_HZ)
     assert OPTIONS.settings["cost_scale"].default == pytest.approx(scale, abs=5e-4)
+    # the table docs/VISION.md describes: 15.7 million model cycles a pass, AvoidCollison 64 %
+    c = cost.step_cycles()
+    assert round(cost.single_loop_cycles() / 1e6, 1) == 15.7
+    assert round(c["AvoidCollison"] / cost.single_loop_cycles(), 2) == 0.64
+
+
+def test_each_frame_its_own_packet_and_the_main_board_keeps_the_newest():
+    # the whole chain: two scenes (the block moved) -> drawn -> the single loop -> COM1's bytes ->
+    # the main board's UART0 and parser, which must hold the second frame's block
+    laptop = BoardHarness("vision", world_config=CONFIG, quantum_us=1000)
+    second = (1400.0, -250.0)
+    laptop.sample("camera", _scene(), FRAME_T)
+    laptop.sample("camera", _scene(*second), 250 * MS)  # the loop is done with the first by 205 ms
+    laptop.run_until(600 * MS)
+    data = laptop.sent_bytes("vision")
+    blocks = [vision.parse_result(payload)["block"] for _type, payload in _packets(data)]
+    assert len(blocks) == 2
+    assert hypot(blocks[0][0] - AHEAD, blocks[0][1] - LEFT) <= 50
+    assert hypot(blocks[1][0] - second[0], blocks[1][1] - second[1]) <= 50
+    main = _main("on")
+    main.send_serial("vision", "vision", data)
+    main.run_for(10 * MS)
+    assert main.firmware.vision_packets == 2 and main.firmware.vision["block"] == blocks[1]
 
 
 # -- the main board's side --------------------------------------------------------------

@@ -17,7 +17,8 @@ def test_vision_accuracy_writes_its_table_map_and_frames(tmp_path, capsys):
     assert sum(r["n"] for r in table["rows"]) == 40 and table["false_frames"] == 10
     mid = [r for r in table["rows"] if 1000 <= r["distance_mm"] <= 1500 and r["found"]]
     assert mid and all(r["mean_err_mm"] < 50.0 for r in mid)
-    assert table["detection_rate"] > 0.75 and 0.0 <= table["false_detection_rate"] <= 0.5
+    # docs/FIDELITY.md's 400 frames: 90 % found, 3 % false; these 40 and 10 within a frame of that
+    assert table["detection_rate"] >= 0.85 and table["false_detection_rate"] <= 0.1
     for ext in ("md", "png"):
         assert (tmp_path / f"vision-accuracy.{ext}").stat().st_size > 0
     frames = json.loads((tmp_path / "vision-accuracy" / "frames.json").read_text())

@@ -4,11 +4,8 @@ import json
 
 import pytest
 
-from robocon.chips.eeepc import CPU_HZ
 from robocon.cli import main
 from robocon.reproduce import experiments as exps
-from robocon.vision import cost
-from robocon.vision.program import OPTIONS
 
 
 @pytest.fixture(scope="module")
@@ -37,7 +34,7 @@ def test_the_rows_come_in_the_thesis_order(tables):
     # the thesis: 27.4 against 24.7. By hand: the multithreaded pass is the single loop's
     # 164.7 ms and two frame copies of the cost table (230 400 cycles each, 2.4 ms at the
     # calibrated scale), 169.5 ms: past 5 periods of 33.3 ms, so 6
-    copy_s = cost.step_cycles()["cvCopy"] * OPTIONS.settings["cost_scale"].default / CPU_HZ
+    copy_s = 230_400 * 9.44 / 900e6  # cvCopy: 3 cycles a pixel of 320 x 240, at the calibrated scale
     multi_pass = 24.7 / 150 + 2 * copy_s
     assert 5 / 30 < multi_pass < 6 / 30
     assert a["multi"] == pytest.approx((1 + 149 * 6) / 30 + multi_pass, abs=0.005) and a["multi"] > a["single"]
