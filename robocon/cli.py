@@ -1,6 +1,6 @@
 """The `robocon` command: run a match, look at a capture, replay it, draw the field.
 
-Exit status everywhere: 0 success, 1 a replay that differs, 2 bad input (one
+Exit status everywhere: 0 success, 1 a replay that differs (or a plan with no path), 2 bad input (one
 line on stderr, no traceback), 3 the simulation itself failed (a board died or
 hung; the capture up to that point is kept), 130 / 143 stopped by SIGINT / SIGTERM
 (128 + the signal; a match says in one line what it kept).
@@ -14,7 +14,8 @@ import sys
 from pathlib import Path
 
 EXIT_OK, EXIT_DIFFERS, EXIT_BAD_INPUT, EXIT_SIM_FAILED = 0, 1, 2, 3
-EXIT_HELP = (f"exit status: {EXIT_OK} success, {EXIT_DIFFERS} a replay that differs, {EXIT_BAD_INPUT} bad input "
+EXIT_HELP = (f"exit status: {EXIT_OK} success, {EXIT_DIFFERS} a replay that differs or a plan with no path, "
+             f"{EXIT_BAD_INPUT} bad input "
              f"(one line, no traceback),\n  {EXIT_SIM_FAILED} the simulation failed (a board raised, died or hung; "
              "the capture so far is kept,\n  the traceback is in fault.log), 130 interrupted (Ctrl-C, SIGINT), 143 stopped by SIGTERM")
 
@@ -295,6 +296,98 @@ def _cmd_field(args) -> int:
     return EXIT_OK
 
 
+def _point(text: str, what: str) -> tuple[float, float]:
+    try:
+        x, y = (float(v) for v in text.split(","))
+    except ValueError:
+        raise BadInput(f"{what}: {text!r} is not X,Y in mm (e.g. 7500,-4400)") from None
+    if not all(math.isfinite(v) for v in (x, y)):
+        raise BadInput(f"{what}: {text!r} is not X,Y in mm (e.g. 7500,-4400)")
+    return x, y
+
+
+def _add_plan(sub):
+    p = _command(sub, "plan", "plan a path on the main board's grid map (thesis 6.3)",
+                 "Run the main board's planner (autoRoute: the heuristic depth-first search, bestPolicy, "
+                 "optimize, opagain, RecordPath) on its ROM grid map from one point to another, print the "
+                 "path and the segments it records, and with --png draw the search (green), the basic path "
+                 "(red), the turning points (blue) and the route (black lines, magenta arcs), as the thesis's "
+                 "figures 6.4-6.16 do. docs/PLANNING.md explains each step. Exit status 1 when there is no path.",
+                 "examples:\n  robocon plan --from 7500,-4400 --to 5500,3200 --png out/plan.png\n"
+                 "  robocon plan --from 375,-3000 --to 4000,3250 --places 1379\n"
+                 "  robocon plan --from 7500,-4400 --to 1500,-1000 --set main.path_form=arcs --png out/arcs.png")
+    p.add_argument("--from", dest="start", required=True, metavar="X,Y", help="start point, mm")
+    p.add_argument("--to", dest="goal", required=True, metavar="X,Y", help="goal point, mm")
+    p.add_argument("--places", default="", metavar="DIGITS",
+                   help="the numbered places (1-9) the operator marks as obstacles (6.4.1), e.g. 1379")
+    p.add_argument("--set", action="append", default=[], metavar="NAME=VALUE", dest="settings",
+                   help="a main-board build option (main.path_form, main.plan_clearance_mm, ...; repeatable)")
+    p.add_argument("--png", metavar="OUT.png", help="draw the plan")
+    p.add_argument("--field", help="field file (default: the package's field.toml)")
+    p.set_defaults(func=_cmd_plan)
+
+
+def _cmd_plan(args) -> int:
+    from robocon.field.layout import load_field
+    from robocon.mcu_main import motion
+    from robocon.mcu_main.planner import BLOCKED, AutoRoute
+    from robocon.mcu_main.startup import CCLK_HZ
+    from robocon.settings import SettingError
+    from robocon.sim import settings
+    from robocon.sim.rom import grid_map
+    from robocon.sim.wiring import load as load_wiring
+
+    if args.png and not args.png.lower().endswith(".png"):
+        raise BadInput(f"--png: {args.png!r} does not end in .png")
+    start, goal = _point(args.start, "--from"), _point(args.goal, "--to")
+    if any(ch not in "123456789" for ch in args.places) or len(set(args.places)) != len(args.places):
+        raise BadInput(f"--places: {args.places!r} is not distinct digits 1-9 (e.g. 1379)")
+    overrides = _assignments(args.settings)
+    if any(not name.startswith("main.") for name in overrides):
+        raise BadInput(f"--set {next(n for n in overrides if not n.startswith('main.'))}: plan takes the main "
+                       "board's build options only (main.*)")
+    try:
+        build = settings.resolve(load_wiring(), overrides).boards["main"]
+    except SettingError as exc:
+        raise BadInput(str(exc)) from None
+    field = load_field(args.field) if args.field else load_field()
+    for name, p in (("--from", start), ("--to", goal)):
+        if not (field.x_min <= p[0] <= field.x_max and field.y_min <= p[1] <= field.y_max):
+            raise BadInput(f"{name}: {p[0]:g},{p[1]:g} is outside the field "
+                           f"({field.x_min:g}..{field.x_max:g}, {field.y_min:g}..{field.y_max:g})")
+    rom = grid_map(field, build["plan_clearance_mm"])
+    planner = AutoRoute(rom, build)
+    planner.SetObstaclePlaces(args.places)
+    ok = planner.autoRoute(start, goal)
+    route = planner.RecordPath(build["turn_first_deg"], lambda r: motion.ArcSpeedLimit(r, build)) if ok else []
+    ms = planner.cycles / CCLK_HZ * 1000
+    print(f"search: {planner.steps} steps{' (from the goal: changeBeginEnd)' if planner.swapped else ''}, "
+          f"{len(planner.searchPath)} cells, basic path {len(planner.basicPath)}, turning points "
+          f"{len(planner.turnPoints)}; about {planner.cycles} cycles ({ms:.1f} ms on the LPC2138)")
+    if ok:
+        print("path: " + " -> ".join(f"({x:.0f}, {y:.0f})" for x, y in planner.path))
+        for seg in route:
+            if seg["kind"] == "line":
+                print(f"  line ({seg['start'][0]:.0f}, {seg['start'][1]:.0f}) -> ({seg['end'][0]:.0f}, "
+                      f"{seg['end'][1]:.0f}) at {seg['v_max_mm_s']:.0f} mm/s, ends at {seg['v_end_mm_s']:.0f}")
+            else:
+                print(f"  arc to ({seg['end'][0]:.0f}, {seg['end'][1]:.0f}), R {seg['radius_mm']:.0f} mm, "
+                      f"{seg['delta_deg']:+.1f} deg at {seg['v_max_mm_s']:.0f} mm/s")
+    else:
+        print("no path (autoRoute returned 0)")
+    if args.png:
+        from robocon.field.draw import draw_plan
+
+        stages = {"search": planner.searchPath, "basic": planner.basicPath, "turns": planner.turnPoints}
+        try:
+            blocked = [[int(v == BLOCKED) for v in row] for row in planner.smallMap]  # the map it searched
+            draw_plan(args.png, field, blocked, stages, route)
+        except OSError as exc:
+            raise BadInput(f"--png: {exc}") from None
+        print(f"wrote {args.png}")
+    return EXIT_OK if ok else EXIT_DIFFERS
+
+
 def _add_reproduce(sub):
     from robocon.reproduce.runner import DEFAULT_OUT
 
@@ -468,7 +561,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     parser.add_argument("--version", action="version", version=f"robocon {__version__}")
     # the metavar, not the dest, names a missing command in the error: the choices
-    sub = parser.add_subparsers(dest="cmd", metavar="{match,settings,capture,replay,field,reproduce,vision,calibrate-camera}",
+    sub = parser.add_subparsers(dest="cmd", metavar="{match,settings,capture,replay,field,plan,reproduce,vision,calibrate-camera}",
                                 required=True,
                                 parser_class=_Parser)
     _add_match(sub)
@@ -476,6 +569,7 @@ def build_parser() -> argparse.ArgumentParser:
     _add_capture(sub)
     _add_replay(sub)
     _add_field(sub)
+    _add_plan(sub)
     _add_reproduce(sub)
     _add_vision(sub)
     _add_calibrate(sub)

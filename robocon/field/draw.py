@@ -181,9 +181,9 @@ def field_labels(field, px_per_mm: float, margin_px: int = 60) -> list[Label]:
     return place_labels(out, cv.w, cv.h)
 
 
-def _base(field, px_per_mm: float):
+def _base(field, px_per_mm: float, grid=None):
     img, cv = render_top_down(field, px_per_mm, margin_px=60, background=(255, 255, 255))
-    g = build_grid(field)
+    g = build_grid(field) if grid is None else np.asarray(grid)
     c = field.cell
     overlay = img.copy()
     for iy in range(1, field.cells_y + 1):
@@ -301,5 +301,41 @@ def draw_trajectories(path_png, paths: dict, field=None, px_per_mm: float = 0.1,
         cv2.putText(img, name, (x0 + 50, y), cv2.FONT_HERSHEY_SIMPLEX, 0.5, (0, 0, 0), 1, cv2.LINE_AA)
         y += 24
     cv2.putText(img, "dot: start, cross: end", (x0, y + 10), cv2.FONT_HERSHEY_SIMPLEX, 0.4, (80, 80, 80), 1, cv2.LINE_AA)
+    write_png(path_png, img)
+    return img
+
+
+PLAN_BGR = {"search": (80, 200, 80), "basic": (40, 40, 230), "turns": (230, 120, 0)}
+
+
+def draw_plan(path_png, field, grid, stages: dict, route: list, px_per_mm: float = 0.1) -> np.ndarray:
+    """The planner's work on its map (docs/PLANNING.md, as the thesis's figures 6.4-6.16 show it):
+    ``grid`` the map it searched (blocked cells tinted), ``stages`` the cells (h, v) of the search
+    (green), the basic path (red) and the turning points (blue), and ``route`` the segments it
+    recorded (black: lines; magenta: arcs)."""
+    img, cv = _base(field, px_per_mm, grid)
+    c = field.cell
+
+    def cell_rect(h, v, colour, thickness):
+        x0, y0 = field.x_min + (h - field.border) * c, field.y_min + (v - field.border) * c
+        inset = 0.18 * c if thickness < 0 else 0.08 * c
+        cv.rect(img, x0 + inset, y0 + inset, x0 + c - inset, y0 + c - inset, colour, thickness)
+
+    for h, v in stages.get("search", []):
+        cell_rect(h, v, PLAN_BGR["search"], -1)
+    for h, v in stages.get("basic", []):
+        cell_rect(h, v, PLAN_BGR["basic"], -1)
+    for h, v in stages.get("turns", []):
+        cell_rect(h, v, PLAN_BGR["turns"], 3)
+    for seg in route:
+        if seg["kind"] == "line":
+            cv2.line(img, cv.px(*seg["start"]), cv.px(*seg["end"]), (0, 0, 0), 3)
+        elif seg["kind"] == "arc":
+            (cx, cy), r = seg["centre"], seg["radius_mm"]
+            a0 = np.arctan2(seg["start"][1] - cy, seg["start"][0] - cx)
+            phi = a0 + np.radians(seg["delta_deg"]) * np.linspace(0.0, 1.0, 40)
+            cv2.polylines(img, [cv.pts(np.stack([cx + r * np.cos(phi), cy + r * np.sin(phi)], axis=1))], False,
+                          (200, 0, 200), 3)
+    draw_labels(img, field_labels(field, px_per_mm))
     write_png(path_png, img)
     return img

@@ -7,6 +7,11 @@ the thesis' "vertical" index 1..38 (along y), column ix the "horizontal" index
 x in [x_min + (ix-1)*cell, x_min + ix*cell], y likewise from y_min, so the white
 lines (at 250 mod 500) run along cell edges and each line crossing is a cell corner.
 A cell is blocked if any obstacle (grown by ``grid.inflate``) overlaps it.
+
+``build_grid(field, clearance_mm=C)`` is the planner's map (the main board's ROM,
+thesis 6.3.1: "可以到达的点置位 0, 不可到达的点置为 1"): a cell is reachable when the
+robot's rotation centre can stand on the cell's centre, so it is blocked when that
+centre is nearer than C to an obstacle or to the fence (docs/PLANNING.md).
 """
 
 import numpy as np
@@ -36,6 +41,32 @@ def build_grid(field) -> np.ndarray:
                 if _overlaps(o, x0, y0, x0 + c, y0 + c, field.inflate):
                     g[iy - 1 + b, ix - 1 + b] = 1
                     break
+    return g
+
+
+def _distance(o, x, y):
+    """Distance from (x, y) (arrays) to obstacle ``o``'s outline (0 inside)."""
+    if o.shape == "circle":
+        cx, cy = o.center
+        return np.maximum(np.hypot(x - cx, y - cy) - o.radius, 0.0)
+    bx0, by0, bx1, by1 = o.bounds()
+    dx = np.maximum(np.maximum(bx0 - x, x - bx1), 0.0)
+    dy = np.maximum(np.maximum(by0 - y, y - by1), 0.0)
+    return np.hypot(dx, dy)
+
+
+def reachable_grid(field, clearance_mm: float) -> np.ndarray:
+    """The planning map for a robot needing ``clearance_mm`` round its rotation centre:
+    1 where a cell's centre is nearer than that to an obstacle or the fence (border included)."""
+    b, c = field.border, field.cell
+    x = field.x_min + (np.arange(field.cells_x) + 0.5) * c
+    y = field.y_min + (np.arange(field.cells_y) + 0.5) * c
+    X, Y = np.meshgrid(x, y)
+    near = np.minimum(np.minimum(X - field.x_min, field.x_max - X), np.minimum(Y - field.y_min, field.y_max - Y))
+    for o in field.obstacles:
+        near = np.minimum(near, _distance(o, X, Y))
+    g = np.ones((field.cells_y + 2 * b, field.cells_x + 2 * b), dtype=np.uint8)
+    g[b:b + field.cells_y, b:b + field.cells_x] = near < clearance_mm
     return g
 
 

@@ -19,7 +19,7 @@ What runs where:
 from robocon.chips.lpc213x import vic
 from robocon.chips.lpc213x.ssp import SR_RNE
 from robocon.chips.lpc213x.uart import IER_RBR, LSR_DR, LSR_OE, LSR_TEMT, LSR_THRE
-from robocon.mcu_main import contact, fls, motion, motor_link, route, single_basis, triangle
+from robocon.mcu_main import contact, fls, motion, motor_link, planner, route, single_basis, triangle
 from robocon.mcu_main.contact import PillarCorrection
 from robocon.mcu_main.fibre_inputs import FibreInputs
 from robocon.mcu_main.fls import Fls
@@ -42,7 +42,7 @@ VISION_OPTIONS = Section("", {
 })
 #: the build options (robocon settings main.*): each module's, joined
 OPTIONS = Section.join("", fls.OPTIONS, triangle.OPTIONS, single_basis.OPTIONS, contact.OPTIONS, motion.OPTIONS,
-                       route.OPTIONS, motor_link.MOTOR_OPTIONS, VISION_OPTIONS)
+                       route.OPTIONS, planner.OPTIONS, motor_link.MOTOR_OPTIONS, VISION_OPTIONS)
 
 
 #: polls in a row the start button must read pressed: a glitch on the line does not start the

@@ -26,6 +26,7 @@ from pathlib import Path
 
 from robocon.field import contact
 from robocon.field.fibre import triangle_positions
+from robocon.field.grid import reachable_grid
 
 DEFAULT_SCENARIO = "demo"
 SCENARIO_KEYS = ("scenario", "start", "route", "settings")
@@ -100,7 +101,21 @@ def parts(field, scenario: dict, start_pose, resolved) -> dict:
         # the chassis as the team measured it: the driven wheels' track (no as-built error today;
         # the seed's track error is the measuring wheels'), for the wheel differences of 5.2.3
         "chassis": {"drive_track_mm": float(resolved.world["chassis"]["drive_track_mm"])},
+        # the planning map (6.3.1) for the board's own clearance, the passage its searches across
+        # the halves aim at (6.3.2 2)) and the nine numbered places the operator names (6.4.1)
+        "grid_map": lambda build: grid_map(field, build["plan_clearance_mm"]),
     }
+
+
+def grid_map(field, clearance_mm: float) -> dict:
+    """The ROM's grid map: ``map[v][h]`` (0 reachable, 1 not) for a robot needing
+    ``clearance_mm`` round its rotation centre, and what its planner needs besides."""
+    b = field.border  # map index b is the first cell inside the fence (the thesis's 1 with b = 1)
+    return {"cell_mm": field.cell, "origin_mm": [field.x_min - (b - 1) * field.cell, field.y_min - (b - 1) * field.cell],
+            "clearance_mm": clearance_mm,
+            "map": [[int(v) for v in row] for row in reachable_grid(field, clearance_mm)],
+            "passage_mm": list(field.reference_points["PASSAGE"]),
+            "places": {str(p.number): list(p.rect) for p in field.places}}
 
 
 def build(wiring: dict, field, scenario: dict, start_pose, resolved) -> dict:
@@ -113,7 +128,8 @@ def build(wiring: dict, field, scenario: dict, start_pose, resolved) -> dict:
     for board, spec in sorted(wiring["boards"].items()):
         rom = {"build": dict(resolved.boards.get(board, {}))}
         for part in getattr(load_object(spec["firmware"]), "ROM_PARTS", ()):
-            rom[part] = available[part]
+            value = available[part]
+            rom[part] = value(rom["build"]) if callable(value) else value
         roms[board] = rom
     return roms
 
