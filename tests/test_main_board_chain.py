@@ -122,3 +122,44 @@ def test_a_glitch_on_the_start_line_does_not_start_the_robot(monkeypatch, polls)
     h.sample("start", (1,), t_ns=360 * MS)
     h.run_for(200 * MS)
     assert h.firmware.started
+
+
+def _goto_scenario(tmp_path, start, goal) -> str:
+    path = tmp_path / "goto.toml"
+    path.write_text(f"start = {list(start)}\n\n[[route]]\nkind = \"goto\"\nto = {list(goal)}\n")
+    return str(path)
+
+
+@pytest.mark.parametrize("planner_in_rom", [True, False])
+def test_a_goto_is_planned_on_the_rom_map_and_driven_between_the_bridge_pillars(tmp_path, planner_in_rom,
+                                                                                monkeypatch):
+    """From (5625, -3000) facing east to (4250, -1000), behind the row of bridge pillars at
+    y = -2000 (2000, 3500, 5000 and 6500; 200 mm square): the straight line crosses that row
+    at x = 4937, inside bridge_own_3, so the plan goes round it, through the 1300 mm gap
+    between it and bridge_own_4 (x = 5625 is 525 mm from the one and 775 from the other). The board plans from its estimate once the start delay is over, and
+    the robot arrives within 30 mm, its true path at least 300 mm (half the chassis) from
+    every pillar. Without the grid map in the ROM the goto cannot be planned: no plan, and
+    the robot stays."""
+    from robocon.mcu_main.firmware import MainFirmware
+
+    if not planner_in_rom:
+        monkeypatch.setattr(MainFirmware, "ROM_PARTS", tuple(p for p in MainFirmware.ROM_PARTS if p != "grid_map"))
+    scenario = _goto_scenario(tmp_path, (5625.0, -3000.0, 0.0), (4250.0, -1000.0))
+    s = run_match(MatchConfig(duration_s=12.0, mode="inprocess", out=str(tmp_path / "out"), scenario=scenario,
+                              settings=QUIET))
+    main = s["boards"]["main"]
+    x, y = s["final_pose_true"][:2]
+    if not planner_in_rom:
+        assert main["plans"]["made"] == 1 and main["plans"]["failed"] == 1 and main["motion"] == "no path"
+        assert abs(x - 5625.0) < 5 and abs(y + 3000.0) < 5
+        return
+    assert main["plans"] == {"made": 1, "failed": 0, "last": main["plans"]["last"]}
+    assert len(main["plans"]["last"]) > 2  # not the straight line
+    assert main["motion"] == "done"
+    assert ((x - 4250.0) ** 2 + (y + 1000.0) ** 2) ** 0.5 < 30.0
+    pillars = [(cx, -2000.0) for cx in (2000.0, 3500.0, 5000.0, 6500.0)]
+    for w in WorldLogReader(tmp_path / "out" / "world.jsonl").world():
+        px, py = w.poses["robot"][:2]
+        for cx, cy in pillars:
+            dx, dy = max(abs(px - cx) - 100.0, 0.0), max(abs(py - cy) - 100.0, 0.0)
+            assert (dx * dx + dy * dy) ** 0.5 >= 300.0

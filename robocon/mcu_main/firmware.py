@@ -24,8 +24,9 @@ from robocon.mcu_main.contact import PillarCorrection
 from robocon.mcu_main.fibre_inputs import FibreInputs
 from robocon.mcu_main.fls import Fls
 from robocon.mcu_main.pins import CONTACT_PIN, MAIN_READY, RS485_DE, START_PIN
+from robocon.mcu_main.planner import AutoRoute
 from robocon.mcu_main.route import RouteRunner
-from robocon.mcu_main.startup import PCLK_HZ, TargetResetInit
+from robocon.mcu_main.startup import CCLK_HZ, PCLK_HZ, TargetResetInit
 from robocon.protocols import nav_frame, rs485, vision
 from robocon.settings import Section
 
@@ -60,7 +61,7 @@ class MainFirmware:
     OPTIONS = OPTIONS
     #: what the build puts in this board's ROM (sim/rom.py): the start mark, the white
     #: lines and the fibre triangle it localises by (4.3), the route it drives (pFixedPath)
-    ROM_PARTS = ("start_pose", "lines", "fibre", "route", "pillars", "contact", "chassis")
+    ROM_PARTS = ("start_pose", "lines", "fibre", "route", "pillars", "contact", "chassis", "grid_map")
 
     def __init__(self, chip, rom=None):
         self.r = chip.regs
@@ -84,6 +85,10 @@ class MainFirmware:
         tracking = {**build, "drive_track_mm": rom["chassis"]["drive_track_mm"]} if "chassis" in rom else build
         self.motion = RouteRunner(rom.get("route", []), options=build, tracking=tracking,
                                   period_s=self.control_period_s)
+        # the planner on the grid map in ROM (6.3): a route's goto plans from where the robot is
+        self.planner = AutoRoute(rom["grid_map"], build) if "grid_map" in rom else None
+        self.plans = self.plans_failed = 0
+        self.ticks = 0  # control periods since the start: the planner's clock for its obstacle marks
         self.replies = {}
         self.timeouts = 0
         self.nav_frames = 0
@@ -213,6 +218,26 @@ class MainFirmware:
         for addr, speed in order:
             yield from self.Rs485Transact(addr, rs485.CMD_SPEED, rs485.speed_payload(speed))
 
+    # -- path planning (6.3, 6.4) ------------------------------------------------
+    def UseAutoRoute(self, target):
+        """Appendix D's ``UseAutoRoute``: plan from the FLS pose to ``target`` (autoRoute) and
+        run the path it records; the planner's cycles are the superloop's busy time. 1 or 0."""
+        x, y, _ = self.fls.pose()
+        ok = self.planner.autoRoute((x, y), target, now_s=self.ticks * self.control_period_s) \
+            if self.planner is not None else 0
+        route = []
+        if ok:
+            o = self.motion.tracking
+            route = self.planner.RecordPath(o["turn_first_deg"], lambda r: motion.ArcSpeedLimit(r, o))
+        yield round(self.planner.cycles * 1e9 / CCLK_HZ) if self.planner is not None else 0
+        self.plans += 1
+        if ok:
+            self.motion.Splice(route)
+        else:
+            self.plans_failed += 1
+            self.motion.NoPath()
+        return ok
+
     # -- the vision link (3.6.3) -------------------------------------------------
     def InitVisionIrq(self):
         """UART0's receive interrupt (RDA and the character time-out) in VIC slot 4."""
@@ -269,6 +294,7 @@ class MainFirmware:
         while True:
             yield lambda: r.T0IR & 0x01
             r.T0IR = 0x01
+            self.ticks += 1
             if self.pillars is not None:
                 self.pillars.poll(self.fls, 1 if r.IO0PIN & CONTACT_PIN else 0)
             if not self.started:  # the referee's start: two polls pressed in a row, then latched
@@ -282,6 +308,8 @@ class MainFirmware:
                 yield from self.SendMotorSpeeds(left, right)  # the other reading: on the bus, 8 ms each
             else:
                 self.motor.SendMotorSpeeds(left, right)  # to the navigation board; never waits
+            if self.motion.state == "planning":  # a goto: the robot stands while the board plans
+                yield from self.UseAutoRoute(self.motion.goal())
 
     def trace(self) -> tuple[float, float, float, float]:
         """What the board host samples for the world log (a read, no side effect): the pose,
@@ -309,5 +337,7 @@ class MainFirmware:
             "motion": self.motion.state,
             "motor_link": self.motor.report(),
             "segment": self.motion.index,
+            "plans": {"made": self.plans, "failed": self.plans_failed,
+                      "last": [[round(x, 1), round(y, 1)] for x, y in self.planner.path] if self.planner else None},
             "stall_pose": list(self.motion.stall_pose) if self.motion.stall_pose else None,
         }

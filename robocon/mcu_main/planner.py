@@ -47,8 +47,9 @@ CYCLES_SEGMENT = 6000
 CYCLES_MAP_COPY = 4 * 40 * 34
 
 OPTIONS = Section("", {
-    "plan_clearance_mm": (350.0, "mm", "ours: a cell is reachable when its centre is this far from every obstacle "
-                                       "and the fence: half the chassis's 600 mm width and 50 mm for the "
+    "plan_clearance_mm": (500.0, "mm", "ours: a cell is reachable when its centre is this far from every obstacle "
+                                       "and the fence: the chassis's corners sweep 461 mm round the rotation centre "
+                                       "turning in place (350 ahead, 300 to the side), and about 40 for the "
                                        "estimate's error (Table 4.4: within 30 mm); builds the ROM's grid map",
                           Above(0.0)),
     "path_form": ("polyline", "", "6.3.2 3): polyline (lines, turns in place at the corners: what the thesis kept) "

@@ -8,6 +8,11 @@ A route is a list of plain dicts that the board host builds from a scenario file
     {"kind": "arc", "start": [x, y], "end": [x, y], "centre": [x, y], "delta_deg": 90,
      "radius_mm": 500, "v_max_mm_s": 1000, "v_end_mm_s": 0}        (delta > 0: left turn)
     {"kind": "turn", "heading_deg": 90, "rate_deg_s": 180}           (turn in place)
+    {"kind": "goto", "to": [x, y]}          (plan from where the robot is: autoRoute, 6.4.1)
+
+A ``goto`` stops the robot and sets ``state`` to "planning": the superloop plans
+(``MainFirmware.UseAutoRoute``) and hands the segments it recorded to ``Splice``, which
+runs them in the goto's place, or calls ``NoPath`` (``state`` "no path": the robot stays).
 
 Joins (5.3: "对各衔接点设置了死区, 在机器人到达前段终点的附近马上转入对下一段路径的跟踪"):
 a segment whose end speed is not 0 hands over to the next one ``join_zone_mm`` before
@@ -58,7 +63,8 @@ def _directions(d):
 
 class RouteRunner:
     """Runs a route. ``step(period_s, pose, mileage)`` every control period returns the
-    (left, right) wheel speeds; ``state``: "waiting", "running", "done", "stalled"."""
+    (left, right) wheel speeds; ``state``: "waiting", "running", "planning", "done",
+    "stalled", "no path"."""
 
     def __init__(self, route_dicts, options: dict | None = None, tracking: dict | None = None,
                  period_s: float = motion.SERIAL_PERIOD_S):
@@ -79,7 +85,7 @@ class RouteRunner:
         if i + 1 >= len(self.rom):
             return True
         here, nxt = _directions(self.rom[i]), _directions(self.rom[i + 1])
-        if here is None or nxt is None:
+        if here is None or nxt is None:  # a turn in place or a goto follows
             return True
         return abs(wrap180(nxt[0] - here[1])) > self.tracking["turn_first_deg"]
 
@@ -106,8 +112,26 @@ class RouteRunner:
         if self.index >= len(self.rom):
             self.state, self.segment = "done", None
             return False
+        if self.rom[self.index]["kind"] == "goto":
+            self.state, self.segment = "planning", None
+            return False
         self.segment = self.build(self.index, v)
         return True
+
+    def goal(self):
+        """The point the goto being planned asks for (state "planning")."""
+        return tuple(self.rom[self.index]["to"])
+
+    def Splice(self, segments: list[dict]):
+        """Run ``segments`` (a plan's RecordPath) in the place of the goto being planned."""
+        self.rom[self.index:self.index + 1] = [dict(d) for d in segments]
+        self.index -= 1
+        self.state = "running"
+        self._still = (None, None, 0.0)
+        self.next_segment()
+
+    def NoPath(self):
+        self.state, self.segment = "no path", None
 
     def step(self, period_s: float, pose, mileage: float | None = None) -> tuple[int, int]:
         """pose: the FLS (x mm, y mm, heading deg); mileage: the measuring wheels' mean

@@ -10,7 +10,7 @@ from hypothesis import strategies as st
 
 from robocon.field.grid import _distance
 from robocon.field.layout import load_field
-from robocon.mcu_main.planner import DOWN, LEFT, MAX_SEARCH_STEPS, RIGHT, UP, AutoRoute
+from robocon.mcu_main.planner import DOWN, LEFT, MAX_SEARCH_STEPS, OPTIONS, RIGHT, UP, AutoRoute
 from robocon.mcu_main.route import _directions
 from robocon.sim.rom import grid_map
 
@@ -190,7 +190,7 @@ def test_an_arc_too_tight_or_over_a_blocked_cell_is_a_corner_instead():
 @pytest.fixture(scope="module")
 def field_planner():
     f = load_field()
-    return f, AutoRoute(grid_map(f, 350.0))
+    return f, AutoRoute(grid_map(f, OPTIONS.defaults["plan_clearance_mm"]))
 
 
 def clearance(f, x, y) -> float:
@@ -200,31 +200,34 @@ def clearance(f, x, y) -> float:
     return d
 
 
+SWEEP_MM = 461.0  # hypot(350, 300): the chassis's front corners turning in place (world.chassis)
+
+
 @settings(max_examples=150, deadline=None)
 @given(st.tuples(st.floats(400, 7600), st.floats(-4350, 4350)), st.tuples(st.floats(400, 7600), st.floats(-4350, 4350)))
 def test_every_plan_on_the_field_keeps_the_chassis_off_every_obstacle(field_planner, a, b):
-    """Across the halves too (through the passage): the 600 mm chassis's half width, 300 mm,
-    from every obstacle and the fence between cell centres, and 280 on the first and last
-    segments, whose ends are the points asked for, up to 177 mm off their cells' centres
-    (geometry from the field file)."""
+    """Across the halves too (through the passage), measured on the field file's geometry: the
+    600 mm chassis's half width, 300 mm, from every obstacle and the fence all along the path,
+    and at every corner (a turn in place) the 461 mm its corners sweep."""
     f, p = field_planner
-    if clearance(f, *a) < 350 or clearance(f, *b) < 350:
+    if clearance(f, *a) < 500 or clearance(f, *b) < 500:
         return
     assert p.autoRoute(a, b) == 1
     pts = p.path
     assert pts[0] == a
     assert pts[-1] == (b if p.Free(*p.Cell(b)) else p.Centre(p.end))  # a blocked end cell: its neighbour
-    for i, (u, v) in enumerate(zip(pts, pts[1:])):
-        least = 280.0 if i in (0, len(pts) - 2) else 300.0
+    for corner in pts[1:-1]:
+        assert clearance(f, *corner) >= SWEEP_MM
+    for u, v in zip(pts, pts[1:]):
         for t in np.linspace(0.0, 1.0, 60):
-            assert clearance(f, u[0] + t * (v[0] - u[0]), u[1] + t * (v[1] - u[1])) >= least
+            assert clearance(f, u[0] + t * (v[0] - u[0]), u[1] + t * (v[1] - u[1])) >= 300.0
 
 
 def test_a_plan_across_the_halves_goes_through_the_passage(field_planner):
     f, p = field_planner
     assert p.autoRoute((7500.0, -4400.0), (5500.0, 3200.0)) == 1
     crossing = [(x, y) for (x, y), (_, y2) in zip(p.path, p.path[1:]) if y < 0 <= y2]
-    assert len(crossing) == 1 and crossing[0][0] < 750  # the strip leaves x < 750 open
+    assert len(crossing) == 1 and crossing[0][0] < 1250  # the strip leaves x < 1250 open
     assert p.cycles / 44.2368e6 < 0.05  # well inside a control period's worth of superloop time
 
 
@@ -234,7 +237,7 @@ def test_the_operators_places_block_the_plan(field_planner):
     f, p = field_planner
     p.SetObstaclePlaces("78")
     try:
-        assert p.autoRoute((375.0, -1000.0), (4000.0, 2750.0)) == 1
+        assert p.autoRoute((625.0, -1000.0), (4000.0, 2750.0)) == 1
     finally:
         p.SetObstaclePlaces("")
     rects = [pl.rect for pl in f.places if pl.number in (7, 8)]
