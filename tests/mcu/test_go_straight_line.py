@@ -184,3 +184,22 @@ def test_the_pid_runs_at_the_control_period_it_is_given():
     slow = GoStraightLine((0, 0), (1000, 0), options=o)
     assert (fast.steer.b, fast.steer.c) == pytest.approx((0.08, 32.0))
     assert (slow.steer.b, slow.steer.c) == pytest.approx((0.32, 8.0))
+
+
+@pytest.mark.parametrize("name", LINES)
+@pytest.mark.parametrize("off_deg", [10.0, -10.0])
+def test_a_start_10_degrees_off_the_line_swings_out_less_than_k_theta_and_converges(name, off_deg):
+    """On the line's start, heading 10 deg off it (under turn_first_deg, so it drives off at
+    once): e = d + k theta starts at k theta0 = 3 x 100 = 300 mm, and the PID takes |e| down,
+    so the swing out (theta back through 0, where e = d) stays under 300 mm. By hand, once e is held near 0 (by 1 m along the line) d decays as
+    exp(-s / 1719 mm): from under 300 mm at 1 m to under 300 exp(-3000 / 1719) = 52.3 mm at
+    the 4 m line's end, where the robot stops."""
+    start, _, beta, _, _ = LINES[name]
+    b = radians(beta)
+    end = (start[0] + 4000 * cos(b), start[1] + 4000 * sin(b))
+    bot = Unicycle(start[0], start[1], beta + off_deg)
+    errors = bot.drive(GoStraightLine(start, end, 0, 1000, 0, 300, 1000))
+    swing = max(e for _along, e in errors)  # path_error_mm: the distance from the line
+    assert 0 < swing < K * 10 * abs(off_deg)
+    assert max(abs(e) for along, e in errors if along > 1000) < K * 10 * abs(off_deg)
+    assert hypot(bot.x - end[0], bot.y - end[1]) < hypot(300 * exp(-3000 / LOOK_AHEAD_MM), STOP_WITHIN_MM)
