@@ -14,7 +14,7 @@ that ideal plus one cause shows what that cause costs.
 
 import copy
 
-from robocon.field import asbuilt, camera, chassis, contact, encoders, fibre, gyro, motor_box, referee
+from robocon.field import asbuilt, camera, chassis, contact, encoders, fibre, gyro, mechanism, motor_box, referee
 from robocon.settings import KIND_NAMES, Section, kind_of
 
 TOP = Section("world", {
@@ -29,7 +29,8 @@ TOP = Section("world", {
 
 #: every world section, for the one settings table (robocon/sim/settings.py)
 WORLD_SECTIONS = [TOP, chassis.SECTION, motor_box.SECTION, gyro.SECTION, encoders.SECTION, fibre.SECTION,
-                  camera.SECTION, asbuilt.PLACEMENT, asbuilt.LINES, contact.SECTION, referee.SECTION]
+                  camera.SECTION, asbuilt.PLACEMENT, asbuilt.LINES, contact.SECTION, referee.SECTION,
+                  mechanism.SECTION]
 
 #: the World's configuration defaults, nested as the sections' names say (world.<model>.<key>)
 WORLD_DEFAULTS = {**TOP.defaults, **{sec.prefix.removeprefix("world."): sec.defaults for sec in WORLD_SECTIONS[1:]}}

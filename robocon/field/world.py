@@ -14,6 +14,8 @@ Samples, ``(t_ns, board, port, values)``, in time order:
   (t, "nav", "encoders", (dl, dir_l, dr, dir_r))      every physics step
   (t, "main", "fibre", (s1, s2, s3))                  at 0 and on a change of any output
   (t, "main", "contact", (level,))                    at 0 and on a change (field/contact.py)
+  (t, "mech", "switches", (bottom, top, jaw))         at 0 and on a change: the mechanism's limit and jaw
+                                                      switches, active low (field/mechanism.py)
   (t, "main", "start", (level,))                      at 0, and pressed at the referee's start signal
                                                       for its press_s (field/referee.py): active low,
                                                       the button shorts the board's pull-up to ground
@@ -21,6 +23,9 @@ Samples, ``(t_ns, board, port, values)``, in time order:
                                                       frame shows, as ``scene()`` gives it; the pixels
                                                       are ``render_scene(t, scene)``, rendered only
                                                       where a program takes the frame (sim/host.py)
+The mechanism's inputs (the lift's PWM and direction, the servos' pulses) arrive by
+``set_mechanism`` from the mechanism device (sim/devices.py) and take effect as motor
+set-points do.
 Motor set-points: ``set_motor_command`` takes a wheel rim speed in mm/s (the
 box's speed loop), ``set_motor_duty`` a PWM duty -1..1 (thesis 5.3); either takes
 effect at the first physics step starting at or after ``t_ns`` - dt/2.
@@ -41,13 +46,14 @@ from robocon.field.encoders import as_built as encoders_as_built
 from robocon.field.fibre import FibreTriangle
 from robocon.field.gyro import Gyro941
 from robocon.field.layout import load_field
+from robocon.field.mechanism import Mechanism
 from robocon.field.others import add_other_robots
 from robocon.field.referee import start_ns as referee_start_ns
 from robocon.field.statics import add_static_geometry
 from robocon.units import S
 
 SIDES = ("left", "right")
-GRIPPER_AHEAD_MM = 100.0  # gripper point ahead of a robot's front, assumed
+GRIPPER_AHEAD_MM = 100.0  # the other robots' gripper point ahead of their front, assumed (ours: world.mechanism)
 SLEEP_NEVER_S = 1e12  # pymunk's automatic sleep threshold: finite enables sleeping
 GRIP_REACH_MM = 150.0  # our gripper closes on a block this close to that point, assumed
 CARRIED_Z_MM = 150.0  # a carried block's base above the floor, for the camera; assumed
@@ -106,6 +112,7 @@ class World:
         self.gyro = Gyro941(cfg["gyro"], self.dt_ns, seed)
         self.fibre = FibreTriangle(cfg["fibre"], self.painted_field, seed, self.dt_ns)
         self.contact = ContactSwitch(cfg, self.field)
+        self.mechanism = Mechanism(cfg["mechanism"])
         b = self.robot.body
         self.fibre.step(0, 0, b.position.x, b.position.y, b.angle, [])
         self.contact.step(b.position.x, b.position.y, b.angle)
@@ -118,6 +125,7 @@ class World:
         # the sensors' levels at power-on: a board's input reads them before the first change
         self._samples: list = [(0, "main", "fibre", tuple(self.fibre.levels)),
                                (0, "main", "contact", (self.contact.level,)),
+                               (0, "mech", "switches", self.mechanism.switches()),
                                (0, "main", "start", (1,))]
         if self.start_ns <= 0:
             self._samples.append((0, "main", "start", (self._start_edges.pop(0)[1],)))
@@ -129,6 +137,7 @@ class World:
         tops = {o.name: o.height for o in self.field.obstacles}
         #: block name -> (home point, base height there, size, colour) for the camera
         self._block_look = {b.name: (b.center, tops.get(b.on, 0.0), b.size, b.colour) for b in self.field.blocks}
+        self._moved: set[str] = set()  # blocks taken from their home: on the floor when put down
         self.block_log: list[dict] = []  # take / place events for the referee
         self.others = add_other_robots(self, cfg["others"], self.start_ns)
         self.space.step(0.0)  # pymunk checks the new bodies' masses; a zero step moves nothing
@@ -149,7 +158,7 @@ class World:
         if t_ns < self.time_ns:
             raise ValueError(f"{what} at {t_ns} ns is before the world time {self.time_ns} ns")
         self._seq += 1
-        self._pending_cmd.append((t_ns, self._seq, side, mode, float(value)))
+        self._pending_cmd.append((t_ns, self._seq, side, mode, value if mode == "mech" else float(value)))
         self._pending_cmd.sort()
 
     def _command(self, side: str, t_ns: int, mode: str, value: float) -> None:
@@ -170,9 +179,30 @@ class World:
         free block within ``GRIP_REACH_MM`` of the gripper point; opening puts it down."""
         self._queue(t_ns, "robot", "grip", 1.0 if closed else 0.0, "gripper command")
 
+    def set_mechanism(self, t_ns: int, name: str, value) -> None:
+        """One of our mechanism's inputs (field/mechanism.py ``set_input``) from t_ns on."""
+        self._queue(t_ns, "robot", "mech", (name, value), "mechanism input")
+
+    def _jaw_blocks(self, ahead_mm: float, _z: float):
+        """The free blocks near our jaw, in its frame: (name, along, across, middle z, size)."""
+        b = self.robot.body
+        jx, jy = b.local_to_world((self.config["chassis"]["front_mm"] + ahead_mm, 0.0))
+        c, s = cos(b.angle), sin(b.angle)
+        out = []
+        for name, (x, y, holder) in self.blocks.items():
+            if holder is not None:
+                continue
+            dx, dy = x - jx, y - jy
+            if dx * dx + dy * dy > 500.0 ** 2:
+                continue
+            _home, base, size, _colour = self._block_look[name]
+            base = 0.0 if name in self._moved else base
+            out.append((name, dx * c + dy * s, -dx * s + dy * c, base + size / 2, size))
+        return out
+
     def gripper_point(self, name: str) -> tuple[float, float]:
         if name == "robot":
-            b, ahead = self.robot.body, self.config["chassis"]["front_mm"] + GRIPPER_AHEAD_MM
+            b, ahead = self.robot.body, self.config["chassis"]["front_mm"] + self.config["mechanism"]["jaw_ahead_mm"]
         else:
             o = self.others[name]
             b, ahead = o.body, o.size[0] / 2 + GRIPPER_AHEAD_MM
@@ -188,9 +218,13 @@ class World:
                 if d <= best_d:
                     best, best_d = name, d
         if best is not None:
-            self.blocks[best][2] = holder
-            self.block_log.append({"t_ns": self._t_phys, "event": "take", "robot": holder, "block": best})
+            self._take(holder, best)
         return best
+
+    def _take(self, holder: str, name: str) -> None:
+        self.blocks[name][2] = holder
+        self._moved.add(name)
+        self.block_log.append({"t_ns": self._t_phys, "event": "take", "robot": holder, "block": name})
 
     def release(self, holder: str) -> None:
         gx, gy = self.gripper_point(holder)
@@ -230,6 +264,9 @@ class World:
             lim = t0 + dt_ns // 2
             while pend and pend[0][0] <= lim:
                 _, _, side, mode, value = pend.pop(0)
+                if mode == "mech":
+                    self.mechanism.set_input(*value)
+                    continue
                 if mode == "grip":
                     if value:
                         self.try_grip("robot", None, GRIP_REACH_MM)
@@ -277,6 +314,16 @@ class World:
         out.append((t1, "nav", "encoders", (dl, sl, dr, sr)))
         if self.contact.step(px, py, a):
             out.append((t1, "main", "contact", (self.contact.level,)))
+        mech = self.mechanism
+        jaw = mech.step(dt, self._jaw_blocks)
+        if jaw is not None:
+            if jaw[0] == "take":
+                self._take("robot", jaw[1])
+            else:
+                self.release("robot")
+        levels = mech.changed()
+        if levels is not None:
+            out.append((t1, "mech", "switches", levels))
         edges = self._start_edges
         if edges and edges[0][0] <= t1:
             out.append((t1, "main", "start", (edges.pop(0)[1],)))

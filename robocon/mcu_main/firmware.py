@@ -102,6 +102,8 @@ class MainFirmware:
         self.vision_dropped = 0  # characters dropped outside it
         self.vision_overruns = 0  # OE seen on UART0 (never, if the interrupt keeps up)
         self.mech_status = None
+        self.work = None  # the mechanism action in progress: [action, sent]
+        self.works = {"done": 0, "failed": 0}
         self._rs485 = rs485.Parser()
         self._vision = vision.Parser()
 
@@ -238,6 +240,27 @@ class MainFirmware:
             self.motion.NoPath()
         return ok
 
+    # -- the mechanism (2.3.3) ------------------------------------------------------
+    def DoWork(self, action_name: str):
+        """One control period of a mechanism action: the ACTION command first, then a STATUS
+        query each period until the mechanism board says done or failed (2.3.3)."""
+        action = next(n for n, name in rs485.ACTION_NAMES.items() if name == action_name)
+        if self.work is None or self.work[0] != action:
+            self.work = [action, False]
+        if not self.work[1]:
+            reply = yield from self.Rs485Transact(rs485.ADDR_MECH, rs485.CMD_ACTION, bytes((action,)))
+            self.work[1] = reply is not None and reply[:1] == bytes((action,))
+            return
+        status = yield from self.Rs485Transact(rs485.ADDR_MECH, rs485.CMD_STATUS)
+        if status is None or len(status) < 2 or status[1] != action:
+            return
+        self.mech_status = status
+        if status[0] in (rs485.MECH_DONE, rs485.MECH_FAILED):
+            ok = status[0] == rs485.MECH_DONE
+            self.works["done" if ok else "failed"] += 1
+            self.work = None
+            self.motion.WorkDone(ok)
+
     # -- the vision link (3.6.3) -------------------------------------------------
     def InitVisionIrq(self):
         """UART0's receive interrupt (RDA and the character time-out) in VIC slot 4."""
@@ -310,6 +333,8 @@ class MainFirmware:
                 self.motor.SendMotorSpeeds(left, right)  # to the navigation board; never waits
             if self.motion.state == "planning":  # a goto: the robot stands while the board plans
                 yield from self.UseAutoRoute(self.motion.goal())
+            elif self.motion.state == "working":  # a mechanism action: the robot stands
+                yield from self.DoWork(self.motion.work_action())
 
     def trace(self) -> tuple[float, float, float, float]:
         """What the board host samples for the world log (a read, no side effect): the pose,
@@ -327,6 +352,7 @@ class MainFirmware:
             "replies": {rs485.NODE_NAMES.get(a, a): n for a, n in self.replies.items()},
             "timeouts": self.timeouts,
             "mech_status": list(self.mech_status) if self.mech_status else None,
+            "works": dict(self.works),
             "vision": {"mode": self.vision_mode, "packets": self.vision_packets, "dropped": self.vision_dropped,
                        "overruns": self.vision_overruns,
                        "last": vision.result_json(self.vision) if self.vision is not None else None},

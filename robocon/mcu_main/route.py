@@ -9,10 +9,14 @@ A route is a list of plain dicts that the board host builds from a scenario file
      "radius_mm": 500, "v_max_mm_s": 1000, "v_end_mm_s": 0}        (delta > 0: left turn)
     {"kind": "turn", "heading_deg": 90, "rate_deg_s": 180}           (turn in place)
     {"kind": "goto", "to": [x, y]}          (plan from where the robot is: autoRoute, 6.4.1)
+    {"kind": "work", "action": "grip"}      (a mechanism action, protocols/rs485.ACTION_NAMES)
 
 A ``goto`` stops the robot and sets ``state`` to "planning": the superloop plans
 (``MainFirmware.UseAutoRoute``) and hands the segments it recorded to ``Splice``, which
 runs them in the goto's place, or calls ``NoPath`` (``state`` "no path": the robot stays).
+A ``work`` stops the robot and sets ``state`` to "working" until the superloop has had the
+mechanism board run the action (``MainFirmware.DoWork``) and calls ``WorkDone``: on with the
+route, or ``state`` "work failed" (the robot stays).
 
 Joins (5.3: "对各衔接点设置了死区, 在机器人到达前段终点的附近马上转入对下一段路径的跟踪"):
 a segment whose end speed is not 0 hands over to the next one ``join_zone_mm`` before
@@ -63,8 +67,8 @@ def _directions(d):
 
 class RouteRunner:
     """Runs a route. ``step(period_s, pose, mileage)`` every control period returns the
-    (left, right) wheel speeds; ``state``: "waiting", "running", "planning", "done",
-    "stalled", "no path"."""
+    (left, right) wheel speeds; ``state``: "waiting", "running", "planning", "working",
+    "done", "stalled", "no path", "work failed"."""
 
     def __init__(self, route_dicts, options: dict | None = None, tracking: dict | None = None,
                  period_s: float = motion.SERIAL_PERIOD_S):
@@ -85,7 +89,7 @@ class RouteRunner:
         if i + 1 >= len(self.rom):
             return True
         here, nxt = _directions(self.rom[i]), _directions(self.rom[i + 1])
-        if here is None or nxt is None:  # a turn in place or a goto follows
+        if here is None or nxt is None:  # a turn in place, a goto or a work follows
             return True
         return abs(wrap180(nxt[0] - here[1])) > self.tracking["turn_first_deg"]
 
@@ -112,8 +116,9 @@ class RouteRunner:
         if self.index >= len(self.rom):
             self.state, self.segment = "done", None
             return False
-        if self.rom[self.index]["kind"] == "goto":
-            self.state, self.segment = "planning", None
+        kind = self.rom[self.index]["kind"]
+        if kind in ("goto", "work"):
+            self.state, self.segment = ("planning" if kind == "goto" else "working"), None
             return False
         self.segment = self.build(self.index, v)
         return True
@@ -132,6 +137,18 @@ class RouteRunner:
 
     def NoPath(self):
         self.state, self.segment = "no path", None
+
+    def work_action(self) -> str:
+        """The mechanism action the work being done asks for (state "working")."""
+        return self.rom[self.index]["action"]
+
+    def WorkDone(self, ok: bool):
+        if not ok:
+            self.state = "work failed"
+            return
+        self.state = "running"
+        self._still = (None, None, 0.0)
+        self.next_segment()
 
     def step(self, period_s: float, pose, mileage: float | None = None) -> tuple[int, int]:
         """pose: the FLS (x mm, y mm, heading deg); mileage: the measuring wheels' mean

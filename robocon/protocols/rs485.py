@@ -21,6 +21,13 @@ CMD_SPEED = 0x01  # payload int16 wheel speed set-point, mm/s (motor boxes)
 CMD_STATUS = 0x02  # no payload; reply payload is the node's status
 CMD_ACTION = 0x03  # payload uint8 action number (mechanism board)
 
+#: the mechanism board's actions (ACTION payload) and states (STATUS reply: state, action, switches)
+ACT_STOP, ACT_READY_FLOOR, ACT_READY_PILLAR, ACT_GRIP, ACT_STOW, ACT_RELEASE = range(6)
+ACTION_NAMES = {ACT_STOP: "stop", ACT_READY_FLOOR: "ready floor", ACT_READY_PILLAR: "ready pillar",
+                ACT_GRIP: "grip", ACT_STOW: "stow", ACT_RELEASE: "release"}
+MECH_IDLE, MECH_MOVING, MECH_DONE, MECH_FAILED = range(4)
+MECH_STATE_NAMES = {MECH_IDLE: "idle", MECH_MOVING: "moving", MECH_DONE: "done", MECH_FAILED: "failed"}
+
 NODE_NAMES = {ADDR_MECH: "mech", ADDR_MOTOR_LEFT: "motor_left", ADDR_MOTOR_RIGHT: "motor_right"}
 CMD_NAMES = {CMD_SPEED: "SPEED", CMD_STATUS: "STATUS", CMD_ACTION: "ACTION"}
 

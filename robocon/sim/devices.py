@@ -1,4 +1,9 @@
-"""Hub-side devices: the two drive-motor control boxes.
+"""Hub-side devices: the two drive-motor control boxes and our robot's mechanism.
+
+The mechanism (field/mechanism.py) is moved by the mechanism board's outputs: its ports
+"LIFT", "FLIP" and "GRIP" take PWM levels (``(duty, period_ns)``, the ATmega128's OC1A-C)
+and "LIFT_DIR" a wire's level (PB4); each change goes to the world as it comes
+(``World.set_mechanism``). Its switches go the other way as sensor samples.
 
 A box is a commercial controller with a serial port and a PWM input (thesis 5.3:
 serial speed commands first, PWM later). Its serial side is a 16C550 with a driver
@@ -125,11 +130,58 @@ class MotorBoxProgram:
         return {"commands": self.commands, "pwm_changes": self.pwm_changes}
 
 
+MECHANISM_INPUTS = ("LIFT", "LIFT_DIR", "FLIP", "GRIP")
+
+
+class MechanismChip:
+    """The mechanism's inputs: the lift motor's driver (PWM and direction) and the two servos."""
+
+    def __init__(self, name: str):
+        self.mcu = Mcu(name)
+        self.on_input = None
+        self.regs = build_register_file(name, [])
+        for port in MECHANISM_INPUTS:
+            self.mcu.add_port(port, lambda value, port=port: self.on_input(port, value))
+
+
+class MechanismProgram:
+    def __init__(self, chip: MechanismChip, world):
+        self.chip, self.mcu, self.world = chip, chip.mcu, world
+        self.changes = 0
+        chip.on_input = self._input
+
+    def _input(self, port: str, value) -> None:
+        self.changes += 1
+        self.world.set_mechanism(self.mcu.now, port, tuple(value) if isinstance(value, (list, tuple)) else value)
+
+    def main(self):
+        yield lambda: False  # no program: the inputs act as they come
+
+    def report(self) -> dict:
+        return {"input_changes": self.changes, **self.world.mechanism.state()}
+
+
+def device_chip(model: str, name: str):
+    return MechanismChip(name) if model == "mechanism" else MotorBoxChip(name)
+
+
 class DeviceHost(BoardHost):
-    """A motor box, hosted in the hub like a board (same ports, same records)."""
+    """A motor box or the mechanism, hosted in the hub like a board (same ports, same records)."""
+
+    def _pin_driver(self, pin: str):
+        """The mechanism's inputs are ports, not GPIO pins: a wire's idle level goes to its port."""
+        if isinstance(self.chip, MechanismChip):
+            return lambda level: self.chip.on_input(pin, level)
+        return super()._pin_driver(pin)
 
     def __init__(self, name: str, spec: dict, wiring: dict, world, settings: dict):
         """``settings``: the run's wiring settings (sim/settings.py ``Resolved.wiring``)."""
+        if spec["model"] == "mechanism":
+            chip = MechanismChip(name)
+            self.firmware = MechanismProgram(chip, world)  # before the links: a wire's idle level is an input
+            self._setup(name, chip, wiring, [])
+            self.mcu.start(self.firmware.main())
+            return
         self._setup(name, MotorBoxChip(name), wiring, [])
         protocol = spec.get("protocol", "rs485")
         delay = round(settings["motor_box.reply_delay_us"] * US) if protocol == "rs485" else 0

@@ -93,8 +93,10 @@ class BoardHost:
         getattr(self.chip, dev["spi"].lower()).attach(endpoint)
 
     def _gpio_pin(self, pin: str):
-        """("P0.7") -> (the chip's GPIO port object, 7)."""
-        port, _, number = pin.partition(".")
+        """("P0.7") -> (the chip's GPIO port object, 7); an AVR's ("PD4") -> (its port D, 4)."""
+        port, dot, number = pin.partition(".")
+        if not dot:
+            return self.chip.ports[pin[1]], int(pin[2:])
         return getattr(self.chip, f"gpio{port[1:]}"), int(number)
 
     def _pin_driver(self, pin: str):

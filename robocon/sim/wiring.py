@@ -17,7 +17,7 @@ from pathlib import Path
 from robocon.bus.link import make_link, parse_end
 
 CHIPS = ("LPC2131", "LPC2138", "ATmega128", "EeePC")
-DEVICE_MODELS = ("motor_box",)
+DEVICE_MODELS = ("motor_box", "mechanism")
 LOCAL_DEVICE_MODELS = ("ADS1255", "encoder_board")
 LINK_KINDS = ("uart", "rs485", "spi", "wire", "pwm")
 # What a motor box speaks on its serial port (sim/devices.py); a wiring without it is the
@@ -190,6 +190,8 @@ def check(wiring: dict, source: str = "wiring") -> None:
             raise WiringError(f"{where}.model: unknown device {model!r}")
         if name in boards:
             raise WiringError(f"{where}: a board has that name too")
+        if model == "mechanism":
+            continue
         _require(dev, "side", where, str)
         _require(dev, "address", where, int)
         protocol = _typed(dev.get("protocol", "rs485"), f"{where}.protocol", str)
@@ -268,9 +270,9 @@ def _ends(link: dict, where: str) -> list[tuple[str, bool]]:
 
 def _device_ports(model: str) -> frozenset:
     """The input ports of a hub-side device model (what a link may deliver into)."""
-    from robocon.sim.devices import MotorBoxChip  # devices import the board host, which imports this module
+    from robocon.sim.devices import device_chip  # devices import the board host, which imports this module
 
-    return frozenset(MotorBoxChip(model).mcu.ports)
+    return frozenset(device_chip(model, model).mcu.ports)
 
 
 _CHIP_PORTS: dict[str, frozenset] = {}
@@ -278,13 +280,16 @@ _CHIP_PORTS: dict[str, frozenset] = {}
 
 def _port(chip: str, port: str, where: str) -> None:
     """Reject a port the chip does not have: its input ports, as the chip model builds them,
-    its SPI master peripherals (``SPI0``, ``SSP``) and its PWM outputs (``PWM1`` .. ``PWM6``)."""
+    its SPI master peripherals (``SPI0``, ``SSP``) and its PWM outputs (``PWM1`` .. ``PWM6``,
+    an ATmega128's ``OC1A`` .. ``OC1C``)."""
     ports = _CHIP_PORTS.get(chip)
     if ports is None:
 
         model = chip_class(chip)("wiring-check")
         masters = {name.upper() for name in ("spi", "spi0", "spi1", "ssp") if hasattr(model, name)}
         pwm = {f"PWM{n}" for n in range(1, 7)} if hasattr(model, "pwm") else set()  # outputs only
+        if hasattr(model, "timer1"):
+            pwm |= {"OC1A", "OC1B", "OC1C"}
         ports = _CHIP_PORTS[chip] = frozenset(model.mcu.ports) | masters | pwm
     if port not in ports:
         raise WiringError(f"{where}: the {chip} has no port {port!r}")

@@ -127,3 +127,44 @@ def test_a_level_watcher_hears_the_pull_up_and_external_drive():
     port.drive(2, 0)  # an external driver pulls it down
     r.DDRB = 0x04  # output, PORTB bit set: 1
     assert heard == [1, 0, 1]
+
+
+def _pwm(chip, ocr1b: int, ddr: int = 0x40):
+    r = chip.regs
+    r.ICR1H, r.ICR1L = 39999 >> 8, 39999 & 0xFF  # the high byte first, through TEMP
+    r.OCR1BH, r.OCR1BL = ocr1b >> 8, ocr1b & 0xFF
+    r.TCCR1A = 0x20 | 0x02  # COM1B1 (non-inverting), WGM11
+    r.TCCR1B = 0x10 | 0x08 | 0x02  # WGM13, WGM12 (mode 14: TOP = ICR1), clk/8
+    r.DDRB = ddr
+
+
+def test_timer1_fast_pwm_on_oc1b_by_hand():
+    """ICR1 = 39999 at 16 MHz / 8: (39999 + 1) x 0.5 us = 20 ms; OCR1B = 1999: high for 2000
+    ticks, 1.0 ms, duty 0.05. A new OCR1B takes effect at the next period's start (double
+    buffered); OCR1B = TOP is constantly high."""
+    chip = Atmega128("mech")
+    mcu, r = chip.mcu, chip.regs
+    _pwm(chip, 1999)
+    out = [(t, n, p) for t, n, p in mcu.take_outputs() if n == "OC1B"]
+    assert out[-1][2] == (0.05, 20 * MS)
+    mcu.run_until(5 * MS)
+    r.OCR1BH, r.OCR1BL = 3999 >> 8, 3999 & 0xFF
+    mcu.run_until(20 * MS + 1)
+    assert [(t, p) for t, n, p in mcu.take_outputs() if n == "OC1B"] == [(20 * MS, (0.1, 20 * MS))]
+    assert (r.OCR1BL, r.OCR1BH) == (3999 & 0xFF, 3999 >> 8)  # reading the low byte latches the high
+    r.OCR1BH, r.OCR1BL = 39999 >> 8, 39999 & 0xFF
+    mcu.run_until(40 * MS + 1)
+    assert [p for t, n, p in mcu.take_outputs() if n == "OC1B"] == [(1.0, 20 * MS)]
+
+
+def test_timer1_output_needs_its_ddr_bit_and_its_com_bits():
+    chip = Atmega128("mech")
+    mcu, r = chip.mcu, chip.regs
+    _pwm(chip, 1999, ddr=0x00)  # PB6 left an input: no driver
+    assert [p for t, n, p in mcu.take_outputs() if n == "OC1B"] == []
+    r.DDRB = 0x40
+    assert [p for t, n, p in mcu.take_outputs() if n == "OC1B"] == [(0.05, 20 * MS)]
+    r.TCCR1A = 0x02  # COM1B disconnected
+    assert [p for t, n, p in mcu.take_outputs() if n == "OC1B"] == [(0.0, 20 * MS)]
+    r.TCCR1A = 0x20 | 0x01  # WGM11:10 = 1: another mode, which the model does not drive
+    assert [p for t, n, p in mcu.take_outputs() if n == "OC1B"] == []  # still 0

@@ -174,13 +174,13 @@ def _axes(w):
 
 
 def test_referee_scores_the_butter_and_ends_the_match():
-    w = World(config={"start": (4000.0, -750.0, 90.0), "others": {}}, seed=0)
+    w = World(config={"start": (4000.0, -900.0, 90.0), "others": {}}, seed=0)
     ref = Referee(w.field, {"start_s": 0.0, "duration_s": 1.0})
-    w.set_gripper(10 * MS, True)  # gripper point 450 mm ahead: (4000, -300); butter at (4000, 0) is 300 away
+    w.set_gripper(10 * MS, True)  # gripper point 600 mm ahead: (4000, -300); butter at (4000, 0) is 300 away
     w.step_to(20 * MS)
     ref.update(w.time_ns, w)
     assert ref.score() == {"own": 0, "rival": 0}  # out of reach
-    w.robot.body.position = (4000.0, -500.0)
+    w.robot.body.position = (4000.0, -650.0)
     w.set_gripper(30 * MS, True)
     w.step_to(40 * MS)
     w.set_gripper(50 * MS, False)

@@ -42,7 +42,7 @@ def test_timeline_streams_and_the_clock_ends_the_scoring():
 
 
 def test_a_block_scores_once_and_a_basket_adds_place_points():
-    world = World({"start": (4000.0, -500.0, 90.0), "others": {}}, seed=0)
+    world = World({"start": (4000.0, -650.0, 90.0), "others": {}}, seed=0)
     ref = Referee(world.field, {"start_s": 0.0, "place_points": 3})
     world.set_gripper(10 * MS, True)  # gripper point (4000, -50): the butter is 50 mm away
     world.step_to(20 * MS)
@@ -50,7 +50,7 @@ def test_a_block_scores_once_and_a_basket_adds_place_points():
     world.step_to(40 * MS)
     world.set_gripper(50 * MS, True)  # taken again: no second 12 points
     world.step_to(60 * MS)
-    world.robot.body.position = (3000.0, -4000.0)  # carried there, facing the end fence:
+    world.robot.body.position = (3000.0, -3850.0)  # carried there, facing the end fence:
     world.robot.body.angle = -pi / 2  # gripper point (3000, -4450) is in the own basket zone
     world.set_gripper(70 * MS, False)
     world.step_to(80 * MS)
@@ -64,7 +64,7 @@ def test_a_block_scores_once_and_a_basket_adds_place_points():
 def test_nothing_scores_before_the_start_and_the_operator_presses_start_then():
     """Power-on is time 0; the set-up time runs to the start signal, when the operator holds
     our start button for press_s (the main board's P0.15, wiring.toml)."""
-    world = World({"start": (4000.0, -500.0, 90.0), "others": {},
+    world = World({"start": (4000.0, -650.0, 90.0), "others": {},
                    "referee": {"start_s": 0.1, "press_s": 0.05}}, seed=0)
     ref = Referee(world.field, world.config["referee"])
     world.set_gripper(10 * MS, True)  # the butter is 50 mm from the gripper point: taken in the set-up time

@@ -9,6 +9,7 @@ table; ``chip.sei()`` / ``chip.cli()`` (or writing SREG) set and clear the globa
 I bit. Pending vectors are taken by priority (lower vector number first).
 
 Ports (``PORTS``): PA0..PG4 (pin levels), USART0/USART1 (as the LPC UART ports),
+Timer1's compare outputs OC1A..OC1C (PWM levels, out only: timer1.py),
 SPI (slave: out ("load", byte), ("cfg", 8, mode); in ("frame", mosi, flags, hz, first)).
 An SPI master reaches its bus with ``chip.spi.attach(endpoint)``.
 """
@@ -17,6 +18,7 @@ from robocon.chips.atmega128.gpio import PORT_WIDTH, AvrPort
 from robocon.chips.atmega128.interrupts import VECTORS, AvrInterrupts
 from robocon.chips.atmega128.spi import AvrSpi
 from robocon.chips.atmega128.timer import Timer0
+from robocon.chips.atmega128.timer1 import Timer1
 from robocon.chips.atmega128.usart import Usart
 from robocon.chips.core import Mcu
 from robocon.chips.registers import build_register_file
@@ -56,7 +58,9 @@ class Atmega128:
         self.timer0 = Timer0(
             mcu, ic, f_cpu, VECTORS["TIMER0_COMP"], VECTORS["TIMER0_OVF"]
         )
+        self.timer1 = Timer1(mcu, f_cpu, self.ports["B"])  # its OC1A-C outputs: ports "OC1A" .. "OC1C"
         tables = [
+            self.timer1.registers(),
             ic.registers(),
             self.usart0.registers(),
             self.usart1.registers(),

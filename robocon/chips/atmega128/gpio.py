@@ -27,6 +27,7 @@ class AvrPort(OutputPins):
         "letter",
         "mask",
         "mcu",
+        "on_ddr",
         "port",
     )
 
@@ -38,6 +39,7 @@ class AvrPort(OutputPins):
         self.ddr = 0
         self.inp = 0
         self.driven = 0  # pins an external level has been delivered to
+        self.on_ddr = None  # a timer whose compare outputs the DDR bits enable (timer1.py)
         self._drive = 0
         self._outmask = 0
         self._names = [f"P{letter}{n}" for n in range(PORT_WIDTH[letter])]
@@ -78,6 +80,8 @@ class AvrPort(OutputPins):
     def _w_ddr(self, v):
         self.ddr = v & self.mask
         self._changed()
+        if self.on_ddr is not None:
+            self.on_ddr()
 
     def registers(self) -> dict:
         x = self.letter

@@ -1,0 +1,173 @@
+"""Our robot's mechanism (thesis 2.1.3): the two-stage winch lift, the flip servo on its shaft
+and the gripper, moved by the mechanism board's outputs with physical durations.
+
+Inputs (``set_input``, from the mechanism device, sim/devices.py): the lift motor's PWM duty
+and its direction line, and each servo's pulse width (a hobby servo reads the pulse's width
+each period; no pulses: it stops driving and holds where it is).
+
+- **Lift** (2.1.3 "电机加线轮 ... 二级提升能把提升机构的速度相对提升电机来说快一倍"): the motor
+  winds the line at ``duty x line_mm_s x (1 - tension / stall)`` (a DC motor's straight
+  torque-speed line, the PWM's mean voltage), and the second stage doubles it at the
+  carriage; the tension is twice the lifted weight (the second stage's pulley), the weight
+  ``load_n`` (2.1.3: G = 6.6 + 1.4 = 8 N with the butter) whatever is held, going down the
+  same speed (a worm gear holds the load). The carriage runs from 0 to the top end stop,
+  ``top_mm`` plus ``overtravel_mm``; the bottom switch is pressed within ``switch_mm`` of 0,
+  the top switch within ``switch_mm`` of ``top_mm`` and above.
+- **Flip** (2.1.3, Fig. 2.1): the servo turns toward the angle its pulse asks (1.0 ms 0 deg,
+  the jaw forward; 2.0 ms 180 deg, flipped over the robot) at ``servo_deg_s`` less what the
+  gripper's weight on its 150 mm arm takes: ``G L |cos(angle)|`` against the servo's 180 N cm
+  (the thesis's 120 N cm is the arm level, at 0 and 180 deg).
+- **Gripper**: its servo closes the jaw (1.0 ms open, ``jaw_open_mm`` between the fingers;
+  1.5 ms shut) at ``servo_deg_s`` over 90 deg. The jaw takes a block when its fingers reach it
+  with the block between them: along the robot within half the fingers' length of the jaw's
+  centre, across within what the open jaw left either side of it, its middle within half the
+  fingers' height of the jaw's. A block that is not there when the fingers close is not
+  taken, whatever the robot meant (it stopped off the block, or was still moving). The jaw's
+  switch is pressed while it holds a block; opening it puts the block down under the jaw.
+
+Outputs: ``switches()`` = (bottom, top, jaw), each 0 when pressed (active low: a switch
+shorts the board's pull-up), which the world sends to the mechanism board on a change.
+"""
+
+from math import cos, radians
+
+from robocon.settings import Above, Section, at_least
+
+SECTION = Section("world.mechanism", {
+    "line_mm_s": (470.0, "mm/s", "assumed: the winch line's speed at full duty unloaded, a 24 V geared motor at "
+                                 "300 rpm on a 30 mm drum"),
+    "stall_n": (60.0, "N", "assumed: the line's tension at which the lift motor stalls", Above(0.0)),
+    "load_n": (8.0, "N", "2.1.3: G = G1 + G2 = 6.6 + 1.4 N, the gripper and the butter", at_least(0.0)),
+    "top_mm": (600.0, "mm", "the top switch's carriage height: the jaw at the middle of a block on a central "
+                            "pillar (field.toml: pillars 600 mm high), ours", Above(0.0)),
+    "overtravel_mm": (15.0, "mm", "assumed: the top end stop above the top switch"),
+    "switch_mm": (5.0, "mm", "assumed: the travel over which a limit switch stays pressed", Above(0.0)),
+    "jaw_z0_mm": (75.0, "mm", "ours: the jaw's middle above the floor with the carriage down: a floor block's "
+                              "middle (150 mm blocks)"),
+    "jaw_ahead_mm": (250.0, "mm", "assumed: the jaw's middle ahead of the chassis front with the flip at 0 (its "
+                                  "150 mm arm, 2.1.3, on a shaft 100 mm back): 50 mm clear of a central pillar "
+                                  "(r 200) with the bumper against it"),
+    "finger_mm": (120.0, "mm", "assumed: the fingers' length along the robot", Above(0.0)),
+    "finger_height_mm": (80.0, "mm", "assumed: the fingers' height", Above(0.0)),
+    "jaw_open_mm": (250.0, "mm", "assumed: between the fingers, open", Above(0.0)),
+    "servo_deg_s": (300.0, "deg/s", "assumed: a standard servo's 0.20 s per 60 deg unloaded", Above(0.0)),
+    "servo_stall_ncm": (180.0, "N cm", "2.1.3: the flip servo's torque, 180 N cm", Above(0.0)),
+    "arm_mm": (150.0, "mm", "2.1.3: the gripper's weight acts 150 mm from the flip shaft", at_least(0.0)),
+})
+MECHANISM_DEFAULTS = SECTION.defaults
+
+PULSE_0_MS, PULSE_180_MS = 1.0, 2.0  # a servo's pulse widths for 0 and 180 deg (assumed, the common range)
+GRIP_TRAVEL_DEG = 90.0  # the gripper servo's horn from open (0) to shut
+
+
+def servo_angle(pulse_ms: float) -> float:
+    """The angle a servo's pulse asks for (deg, 0..180)."""
+    return min(max((pulse_ms - PULSE_0_MS) / (PULSE_180_MS - PULSE_0_MS) * 180.0, 0.0), 180.0)
+
+
+class Mechanism:
+    def __init__(self, config: dict | None = None):
+        self.p = p = {**MECHANISM_DEFAULTS, **(config or {})}
+        self.z = 0.0  # carriage height, mm
+        self.flip = 0.0  # deg
+        self.grip = 0.0  # gripper servo, deg: 0 open .. 90 shut
+        self.duty = 0.0
+        self.up = False
+        self.flip_target = None  # deg, or None: no pulses
+        self.grip_target = None
+        self.held = None  # block name
+        self._switches = self.switches()
+        self._top_stop = p["top_mm"] + p["overtravel_mm"]
+
+    # -- inputs ------------------------------------------------------------------
+    def set_input(self, name: str, value) -> None:
+        if name == "LIFT":
+            duty, _period = value
+            self.duty = float(duty)
+        elif name == "LIFT_DIR":
+            self.up = bool(value)
+        elif name in ("FLIP", "GRIP"):
+            duty, period_ns = value
+            target = servo_angle(duty * period_ns / 1e6) if 0.0 < duty < 1.0 and period_ns > 0 else None
+            if name == "FLIP":
+                self.flip_target = target
+            else:
+                self.grip_target = None if target is None else min(target, GRIP_TRAVEL_DEG)
+        else:
+            raise KeyError(f"the mechanism has no input {name!r}")
+
+    # -- geometry --------------------------------------------------------------
+    def jaw_opening(self) -> float:
+        return self.p["jaw_open_mm"] * (1.0 - self.grip / GRIP_TRAVEL_DEG)
+
+    def jaw_height(self) -> float:
+        return self.z + self.p["jaw_z0_mm"]
+
+    # -- stepping -----------------------------------------------------------------
+    def step(self, dt: float, find_block) -> tuple[str, str | None] | None:
+        """Advance dt seconds. ``find_block(ahead_mm, z_mm)``: the free blocks near the jaw as
+        (name, along_mm, across_mm, middle_z_mm, size_mm) in the jaw's frame. Returns
+        ("take", name) or ("place", name) when the jaw takes or lets go of a block."""
+        p = self.p
+        if self.duty > 0.0:
+            tension = 2.0 * p["load_n"]
+            v = 2.0 * self.duty * p["line_mm_s"] * max(1.0 - tension / p["stall_n"], 0.0)
+            self.z = min(self.z + v * dt, self._top_stop) if self.up else max(self.z - v * dt, 0.0)
+        if self.flip_target is not None:
+            load = p["load_n"] * p["arm_mm"] / 10.0 * abs(cos(radians(self.flip)))  # N cm
+            rate = p["servo_deg_s"] * max(1.0 - load / p["servo_stall_ncm"], 0.0)
+            self.flip = _toward(self.flip, self.flip_target, rate * dt)
+        event = None
+        if self.grip_target is not None:
+            before = self.jaw_opening()
+            target = self.grip_target
+            if self.held is not None and target > self.grip:  # closing on a held block: the block stops it
+                target = self.grip
+            self.grip = _toward(self.grip, target, p["servo_deg_s"] * dt)
+            after = self.jaw_opening()
+            if self.held is None and after < before:
+                event = self._close_on(before, after, find_block)
+            elif self.held is not None and after > before:
+                event, self.held = ("place", self.held), None
+        return event
+
+    def _close_on(self, before: float, after: float, find_block):
+        """The fingers pass from ``before`` to ``after`` apart: a block between them (pushed to
+        the middle as they close) stops them when they reach its size."""
+        p = self.p
+        if self.flip > 10.0:  # the jaw is not forward
+            return None
+        for name, along, across, z_mid, size in find_block(p["jaw_ahead_mm"], self.jaw_height()):
+            if not after <= size < before:
+                continue
+            if (abs(along) <= p["finger_mm"] / 2 and 2.0 * abs(across) <= p["jaw_open_mm"] - size
+                    and abs(z_mid - self.jaw_height()) <= p["finger_height_mm"] / 2):
+                self.held = name
+                self.grip = GRIP_TRAVEL_DEG * (1.0 - size / p["jaw_open_mm"])
+                return ("take", name)
+        return None
+
+    def switches(self) -> tuple[int, int, int]:
+        p = self.p
+        bottom = 0 if self.z <= p["switch_mm"] else 1
+        top = 0 if self.z >= p["top_mm"] - p["switch_mm"] else 1
+        jaw = 0 if self.held is not None else 1
+        return bottom, top, jaw
+
+    def changed(self) -> tuple[int, int, int] | None:
+        """The switches' levels if they changed since the last call."""
+        s = self.switches()
+        if s != self._switches:
+            self._switches = s
+            return s
+        return None
+
+    def state(self) -> dict:
+        return {"z_mm": round(self.z, 1), "flip_deg": round(self.flip, 1), "jaw_mm": round(self.jaw_opening(), 1),
+                "held": self.held}
+
+
+def _toward(x: float, target: float, step: float) -> float:
+    if abs(target - x) <= step:
+        return target
+    return x + step if target > x else x - step

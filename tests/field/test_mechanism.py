@@ -1,0 +1,72 @@
+"""Our mechanism (field/mechanism.py): the lift, the flip and the jaw, by hand."""
+
+import pytest
+
+from robocon.field.mechanism import MECHANISM_DEFAULTS, Mechanism
+
+SERVO_PERIOD_NS = 20_000_000
+
+
+def pulse(ms: float):
+    return (ms * 1e6 / SERVO_PERIOD_NS, SERVO_PERIOD_NS)
+
+
+def run(m, seconds, blocks=()):
+    events = []
+    for _ in range(round(seconds / 0.001)):
+        e = m.step(0.001, lambda ahead, z: list(blocks))
+        if e:
+            events.append(e)
+    return events
+
+
+def test_the_two_stage_lift_runs_at_twice_the_line_speed_less_the_load():
+    """Full duty: the line at 470 x (1 - 2 x 8 / 60) = 344.7 mm/s, the carriage twice it,
+    689.3 mm/s: the top switch (595 mm, 5 mm below the top) after 0.863 s."""
+    m = Mechanism()
+    assert m.switches() == (0, 1, 1)  # down: the bottom switch pressed
+    m.set_input("LIFT_DIR", 1)
+    m.set_input("LIFT", (1.0, SERVO_PERIOD_NS))
+    run(m, 0.5)
+    assert m.z == pytest.approx(0.5 * 689.33, abs=0.5)
+    t = 0.5
+    while m.switches()[1]:
+        run(m, 0.001)
+        t += 0.001
+    assert t == pytest.approx(595 / 689.33, abs=0.002)
+    run(m, 1.0)
+    assert m.z == MECHANISM_DEFAULTS["top_mm"] + MECHANISM_DEFAULTS["overtravel_mm"]  # the end stop
+
+
+def test_the_flip_is_slowest_with_the_arm_level():
+    """G L = 8 N x 15 cm = 120 N cm against the servo's 180 (2.1.3): at 0 deg (the arm level) the
+    servo turns at 300 x (1 - 120/180) = 100 deg/s; at 90 deg (the arm upright) at 300."""
+    m = Mechanism()
+    m.set_input("FLIP", pulse(2.0))
+    run(m, 0.01)
+    assert m.flip == pytest.approx(1.0, abs=0.01)
+    m.flip = 90.0
+    run(m, 0.01)
+    assert m.flip == pytest.approx(93.0, abs=0.06)  # cos(93) is 0.05: the load just starts
+
+
+@pytest.mark.parametrize("across, along, taken", [(0.0, 0.0, True), (50.0, 0.0, True), (51.0, 0.0, False),
+                                                  (0.0, 60.0, True), (0.0, 61.0, False)])
+def test_the_jaw_takes_a_block_between_its_fingers_only(across, along, taken):
+    """Open 250 mm for a 150 mm block: 50 mm either side; the fingers 120 mm long: 60 either way."""
+    m = Mechanism()
+    block = ("b", along, across, MECHANISM_DEFAULTS["jaw_z0_mm"], 150.0)
+    m.set_input("GRIP", pulse(1.5))
+    events = run(m, 0.5, [block])
+    assert (events == [("take", "b")]) is taken
+    assert m.switches()[2] == (0 if taken else 1)
+    if taken:
+        assert m.jaw_opening() == pytest.approx(150.0)  # the block stops the fingers
+        m.set_input("GRIP", pulse(1.0))
+        assert run(m, 0.5) == [("place", "b")] and m.switches()[2] == 1
+
+
+def test_a_block_out_of_the_jaws_height_is_not_taken():
+    m = Mechanism()
+    m.set_input("GRIP", pulse(1.5))
+    assert run(m, 0.5, [("b", 0.0, 0.0, 675.0, 150.0)]) == []  # on a pillar, the carriage down

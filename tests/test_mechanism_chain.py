@@ -1,0 +1,67 @@
+"""The mechanism's chain: the main board's ACTION and STATUS commands over the RS-485 bus,
+the ATmega128's Timer1 PWM, the mechanism's servos and lift moving the jaw, the jaw switch
+back to the mechanism board, its status back to the main board, and the referee scoring the
+block the jaw took (2.3.3; field/mechanism.py). Every link matters: without the gripper
+servo's line the jaw never closes and the grip fails."""
+
+import pytest
+
+from robocon.sim.match import MatchConfig, run_match
+from robocon.sim.wiring import load as load_wiring
+from tests.quick import QUICK_START
+
+QUIET = {"world.ideal": True, "world.others": {}, **QUICK_START}
+
+
+def _scenario(tmp_path, stop_x: float) -> str:
+    """From (3000, -3500) facing west to white_own_1 at (1500, -3500), floor, 150 mm: ready the
+    jaw at the floor, drive to ``stop_x``, grip, stow."""
+    path = tmp_path / "grip.toml"
+    path.write_text(f"""start = [3000.0, -3500.0, 180.0]
+[[route]]
+kind = "work"
+action = "ready floor"
+[[route]]
+kind = "line"
+start = [3000.0, -3500.0]
+end = [{stop_x}, -3500.0]
+v_max_mm_s = 800.0
+[[route]]
+kind = "work"
+action = "grip"
+[[route]]
+kind = "work"
+action = "stow"
+""")
+    return str(path)
+
+
+@pytest.mark.parametrize("stop_x, taken", [(2100.0, True), (2250.0, False)])
+def test_the_jaw_takes_the_block_it_stops_on_and_not_one_it_stops_short_of(tmp_path, stop_x, taken):
+    """The jaw's middle is 350 + 250 = 600 mm ahead of the rotation centre: stopped at x = 2100
+    it is on the block (1500); stopped at 2250 it is 150 mm short, beyond the fingers' 60 mm:
+    the jaw shuts on nothing, the mechanism board reports failed and the route stops there."""
+    s = run_match(MatchConfig(duration_s=8.0, mode="inprocess", out=str(tmp_path / "out"),
+                              scenario=_scenario(tmp_path, stop_x), settings=QUIET))
+    main, mech = s["boards"]["main"], s["boards"]["mech"]
+    timeline = s["referee"]["timeline"]
+    if taken:
+        assert main["works"] == {"done": 3, "failed": 0} and main["motion"] == "done"
+        assert mech["state"] == "done" and mech["action"] == "stow"
+        assert main["mech_status"] == [2, 4, 0b010]  # done, stow; switches: bottom and jaw pressed
+        assert [(e["event"], e["block"], e["points"]) for e in timeline if e["event"] == "take"] == \
+            [("take", "white_own_1", 2)]
+        assert s["referee"]["score"]["own"] == 2
+    else:
+        assert main["works"] == {"done": 1, "failed": 1} and main["motion"] == "work failed"
+        assert mech["state"] == "failed" and mech["failures"] == 1
+        assert [e for e in timeline if e["event"] == "take"] == []
+
+
+def test_without_the_gripper_servos_line_the_grip_fails(tmp_path):
+    wiring = load_wiring(None)
+    wiring["links"] = [link for link in wiring["links"] if link["name"] != "grip_servo"]
+    s = run_match(MatchConfig(duration_s=8.0, mode="inprocess", out=str(tmp_path / "out"), wiring=wiring,
+                              scenario=_scenario(tmp_path, 2100.0), settings=QUIET))
+    assert s["boards"]["main"]["works"] == {"done": 1, "failed": 1}
+    assert s["referee"]["score"]["own"] == 0
