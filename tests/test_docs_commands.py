@@ -34,7 +34,7 @@ SESSION_S = "0.25"
 
 #: commands that take more than this file's budget (~40 s in all), and why; the script runs them
 LONG = {
-    "python3 -m venv .venv && .venv/bin/pip install -e '.[test]' && .venv/bin/robocon match --duration 40":
+    "python3 -m venv .venv && .venv/bin/pip install -e '.[test]' && .venv/bin/robocon match --duration 45":
         "a new venv and a package install (network, minutes) in a fresh clone",
     ".venv/bin/python -m pytest -q": "the whole test suite",
     "robocon match": "a whole match, 201 virtual s: minutes of wall",

@@ -2,8 +2,8 @@
 board's command (2.3.3: "机构控制模块等候主控单元的调遣, 接受到指定的动作命令时执行相应的动作,
 接受到查询状态的命令时, 向主控单元返回相应的状态"; 3.1).
 
-The superloop polls the RS-485 receiver (USART0, transceiver enable on PE2) and a 1 ms tick
-(Timer0 in CTC mode, its OCF0 flag). An ACTION command starts one of the actions below and is
+The superloop polls the RS-485 receiver (USART0, transceiver enable on PE2) and, while an
+action runs, a 1 ms tick (Timer0 in CTC mode, its OCF0 flag). An ACTION command starts one of the actions below and is
 answered with its number; a STATUS command is answered with (state, action, switches). An
 action is a short sequence of steps run by the tick (``Tick``):
 
@@ -116,6 +116,7 @@ class MechFirmware:
 
     # -- the actions ------------------------------------------------------------
     def StartAction(self, action: int):
+        self.r.TIFR = OCF0  # the action's first millisecond starts now (to within a tick)
         self.action = action
         self.actions += 1
         self._steps = list(ACTIONS[action])
@@ -189,8 +190,9 @@ class MechFirmware:
         self.InitUsart0()
         self.InitTimers()
         while True:
-            yield lambda: r.UCSR0A & RXC or r.TIFR & OCF0
-            if r.TIFR & OCF0:
+            # the tick counts only while an action runs: idle, OCF0 stays set and nothing polls it
+            yield lambda: r.UCSR0A & RXC or (self._step is not None and r.TIFR & OCF0)
+            if self._step is not None and r.TIFR & OCF0:
                 r.TIFR = OCF0  # write one to clear
                 self.Tick()
             if not r.UCSR0A & RXC:

@@ -14,7 +14,7 @@ from tests.mcu.test_go_straight_line import STOP_WITHIN_MM, Unicycle
 START = (7500.0, -4400.0, 90.0)  # field.toml robots.robot.start
 # docs/TRACKING.md "Demonstration route"; the lead copies it into a scenario file
 DEMO_ROUTE = load_scenario("demo")["route"]  # robocon/scenarios/demo.toml: the one copy
-DEMO_END = (6000.0, -3750.0)
+DEMO_END = (6100.0, -3500.0)  # facing west, the jaw over white_own_2 (docs/MECHANISM.md)
 
 
 def _no_delay():
@@ -46,12 +46,12 @@ def _clearance(p, ob):
 
 
 def test_demo_route_is_joined_10_to_20_m_long_and_clear_of_the_obstacles():
-    # length by hand: lines 2650 + 3750 + 500 + 2750 + 1000 = 10650; three quarter circles of
-    # R 500: 3 * 785.4 = 2356.2; total 13006 mm
+    # length by hand: lines 2650 + 3750 + 500 + 2850 + 750 = 10500; three quarter circles of
+    # R 500: 3 * 785.4 = 2356.2; total 12856 mm
     lines = [hypot(d["end"][0] - d["start"][0], d["end"][1] - d["start"][1]) for d in DEMO_ROUTE if d["kind"] == "line"]
     arcs = [radians(abs(d["delta_deg"])) * d["radius_mm"] for d in DEMO_ROUTE if d["kind"] == "arc"]
-    assert sum(lines) + sum(arcs) == pytest.approx(13006.2, abs=0.1)
-    moving = [d for d in DEMO_ROUTE if d["kind"] != "turn"]
+    assert sum(lines) + sum(arcs) == pytest.approx(12856.2, abs=0.1)
+    moving = [d for d in DEMO_ROUTE if d["kind"] in ("line", "arc")]
     assert moving[0]["start"] == list(START[:2])
     for a, b in zip(moving, moving[1:]):
         assert a["end"] == b["start"]  # each segment starts where the last ended
@@ -80,6 +80,8 @@ def _run(route, bot, periods=2500, **kw):
             trace.append((runner.index, runner.path_error_mm, (bot.vl + bot.vr) / 2, bot.x, bot.y))
         if runner.state in ("done", "stalled"):
             break
+        if runner.state == "working":  # the mechanism board's part (docs/MECHANISM.md): done at once here
+            runner.WorkDone(True)
         bot.run(left, right)
     for _ in range(25):
         bot.run(0, 0)
@@ -91,7 +93,7 @@ def test_demo_route_closed_loop_keeps_moving_through_its_joins_and_stops_at_its_
     runner, trace = _run(DEMO_ROUTE, bot)
     assert runner.state == "done"
     assert hypot(bot.x - DEMO_END[0], bot.y - DEMO_END[1]) < STOP_WITHIN_MM
-    assert {s for s, *_ in trace} == set(range(len(DEMO_ROUTE)))
+    assert {s for s, *_ in trace} == {i for i, d in enumerate(DEMO_ROUTE) if d["kind"] != "work"}
     # segments 1..5 are entered at speed through dead zones: no stop between 0's end and 6
     joined = [v for s, _, v, *_ in trace if 1 <= s <= 5]
     assert min(joined) > 600.0

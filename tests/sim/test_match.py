@@ -148,23 +148,26 @@ def test_bad_match_options_get_one_line_and_exit_2(args, words, tmp_path):
 
 
 def test_the_quick_start_match_stands_for_the_set_up_then_drives_the_demonstration_route(tmp_path):
-    """The README's `robocon match --duration 40` as a user types it: five board processes,
+    """The README's `robocon match --duration 45` as a user types it: five board processes,
     the default scenario (the demonstration route, scenarios/demo.toml), outputs. The robot
     stands while its gyro board zeroes, until the referee's start at 21 s
-    (world.referee.start_s), then drives the 13 m route and stops at its end."""
-    result = _cli("match", "--duration", "40", "--out", str(tmp_path))
+    (world.referee.start_s), then drives the 13 m route, stops at its end with the jaw over
+    white_own_2 and takes it: 2 points."""
+    result = _cli("match", "--duration", "45", "--out", str(tmp_path))
     assert result.returncode == 0, result.stderr
     assert "\r" not in result.stderr  # stderr is a pipe here: no progress bar (it draws on a terminal only)
     s = json.loads((tmp_path / "summary.json").read_text())
-    assert s["mode"] == "multiprocess" and s["duration_s"] == 40.0 and s["quantum_us"] == 1000
+    assert s["mode"] == "multiprocess" and s["duration_s"] == 45.0 and s["quantum_us"] == 1000
     assert s["referee"]["timeline"][0] == {"t_ns": 21 * S, "event": "match_start"}
     start = [w for w in WorldLogReader(tmp_path / "world.jsonl").world() if w.t_ns <= 21 * S]
     x0, y0, _ = s["start_pose_true"]
     assert all(hypot(w.poses["robot"][0] - x0, w.poses["robot"][1] - y0) < 0.5 for w in start)
-    # the route's last line ends at (6000, -3750) facing -y: the robot stands there at the end
+    # the route's last line ends at (6100, -3500), then a turn to face -x: the robot stands there
     x1, y1, h1 = s["final_pose_true"]
-    assert hypot(x1 - 6000.0, y1 + 3750.0) < 50 and abs(h1 + 90.0) < 2
+    assert hypot(x1 - 6100.0, y1 + 3500.0) < 50 and abs(abs(h1) - 180.0) < 2
     assert s["boards"]["main"]["motion"] == "done"
+    takes = [(e["block"], e["points"]) for e in s["referee"]["timeline"] if e["event"] == "take"]
+    assert takes == [("white_own_2", 2)] and s["referee"]["score"]["own"] == 2
     ex, ey, _ = s["final_pose_estimated"]
     assert abs(ex - x1) < 30 and abs(ey - y1) < 30
     assert s["capture_sha256"] == hashlib.sha256((tmp_path / "capture.rbcap").read_bytes()).hexdigest()
