@@ -32,6 +32,7 @@ from robocon.settings import Section
 
 UART_DIVISOR_115200 = PCLK_HZ // (16 * 115_200)  # 44.2368 MHz / (16 * 24) = 115200 baud exactly
 REPLY_TIMEOUT_S = 0.012  # longer than a motor box's 8 ms command-and-acknowledge (5.3)
+WORK_TIMEOUT_S = 6.0  # ours: longer than any mechanism action (a lift's 3 s time-out and a 1.4 s flip)
 NAV_FRAME_TIMEOUT_S = 0.0002  # the eight SSP frames (2.7648 MHz) follow the EINT edge within ~50 us
 # Timer1 runs free; each time-out is a match channel of its own, so the EINT0
 # handler's time-out cannot cut short a bus transaction the superloop is waiting on
@@ -246,20 +247,28 @@ class MainFirmware:
         query each period until the mechanism board says done or failed (2.3.3)."""
         action = next(n for n, name in rs485.ACTION_NAMES.items() if name == action_name)
         if self.work is None or self.work[0] != action:
-            self.work = [action, False]
+            self.work = [action, False, 0]  # action, accepted, control periods since
+        self.work[2] += 1
+        if self.work[2] * self.control_period_s > WORK_TIMEOUT_S:  # the board never said done or failed
+            self.EndWork(False)
+            return
         if not self.work[1]:
             reply = yield from self.Rs485Transact(rs485.ADDR_MECH, rs485.CMD_ACTION, bytes((action,)))
             self.work[1] = reply is not None and reply[:1] == bytes((action,))
             return
         status = yield from self.Rs485Transact(rs485.ADDR_MECH, rs485.CMD_STATUS)
-        if status is None or len(status) < 2 or status[1] != action:
+        if status is None or len(status) < 2:
             return
         self.mech_status = status
-        if status[0] in (rs485.MECH_DONE, rs485.MECH_FAILED):
-            ok = status[0] == rs485.MECH_DONE
-            self.works["done" if ok else "failed"] += 1
-            self.work = None
-            self.motion.WorkDone(ok)
+        if status[1] != action or status[0] == rs485.MECH_IDLE:  # the board lost it (a reset): again
+            self.work[1] = False
+        elif status[0] in (rs485.MECH_DONE, rs485.MECH_FAILED):
+            self.EndWork(status[0] == rs485.MECH_DONE)
+
+    def EndWork(self, ok: bool):
+        self.works["done" if ok else "failed"] += 1
+        self.work = None
+        self.motion.WorkDone(ok)
 
     # -- the vision link (3.6.3) -------------------------------------------------
     def InitVisionIrq(self):

@@ -9,7 +9,8 @@ cannot, the border all 1 (field/grid.py ``reachable_grid``, docs/PLANNING.md).
 ``autoRoute(p1, p2)`` (6.3.3 (8)) returns 1 and leaves the path in ``path`` (mm), or 0:
 
 - ``initSmallMap``: the working copy of the map, with the obstacles the robot has met
-  (``UpdateMap``, until they expire: 6.2.3) and the operator's numbered places (6.4.1);
+  (``UpdateMap``, until they expire: 6.2.3) and the operator's numbered places (6.4.1;
+  both for the layer above, the full match's ErrorProcess and retry input, to fill);
   the ends checked (6.3.3 (2)).
 - ``Search``: one step of the heuristic depth-first search (6.3.2 1)), in a loop capped at
   ``MAX_SEARCH_STEPS`` (6.3.4: "当搜索次数大于 10000 次时, 路径规划函数将返回 0"); across the

@@ -49,7 +49,7 @@ SW_BOTTOM, SW_TOP, SW_JAW = 1 << 4, 1 << 5, 1 << 6  # PIND, active low
 FLIP_FORWARD_US, FLIP_OVER_US = 1000, 2000
 GRIP_OPEN_US, GRIP_SHUT_US = 1000, 1500
 #: how long the servos take (ours, from the servo's 0.2 s per 60 deg and the flip's load, with a margin)
-FLIP_WAIT_MS = 1200
+FLIP_WAIT_MS = 1400  # 180 deg takes 1.18 s under the arm's load, a new pulse starts up to 20 ms late
 GRIP_WAIT_MS = 450
 LIFT_TIMEOUT_MS = 3000
 
@@ -89,12 +89,14 @@ class MechFirmware:
         r = self.r
         r.OCR0 = OCR0_1MS
         r.TCCR0 = WGM01 | CS0_64
+        # the mode first, the clock stopped (ICR1 is writable only in a mode that uses it as TOP)
+        r.TCCR1A = COM1B1 | COM1C1 | WGM11  # OC1A (the lift) connected only while it runs
+        r.TCCR1B = WGM13 | WGM12
         r.ICR1H = ICR1_20MS >> 8  # 16-bit registers: the high byte first (datasheet "Accessing 16-bit Registers")
         r.ICR1L = ICR1_20MS & 0xFF
         self.SetPulse("B", FLIP_FORWARD_US)
         self.SetPulse("C", GRIP_OPEN_US)
-        r.TCCR1A = COM1B1 | COM1C1 | WGM11  # OC1A (the lift) connected only while it runs
-        r.TCCR1B = WGM13 | WGM12 | CS1_8
+        r.TCCR1B = WGM13 | WGM12 | CS1_8  # and the clock
         r.DDRB = r.DDRB | LIFT_PWM | LIFT_DIR | FLIP_PWM | GRIP_PWM
         r.PORTD = r.PORTD | SW_BOTTOM | SW_TOP | SW_JAW  # the switches' pull-ups
 

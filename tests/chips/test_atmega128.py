@@ -131,10 +131,11 @@ def test_a_level_watcher_hears_the_pull_up_and_external_drive():
 
 def _pwm(chip, ocr1b: int, ddr: int = 0x40):
     r = chip.regs
+    r.TCCR1A = 0x20 | 0x02  # COM1B1 (non-inverting), WGM11
+    r.TCCR1B = 0x10 | 0x08  # WGM13, WGM12: mode 14 (TOP = ICR1), the clock stopped
     r.ICR1H, r.ICR1L = 39999 >> 8, 39999 & 0xFF  # the high byte first, through TEMP
     r.OCR1BH, r.OCR1BL = ocr1b >> 8, ocr1b & 0xFF
-    r.TCCR1A = 0x20 | 0x02  # COM1B1 (non-inverting), WGM11
-    r.TCCR1B = 0x10 | 0x08 | 0x02  # WGM13, WGM12 (mode 14: TOP = ICR1), clk/8
+    r.TCCR1B = 0x10 | 0x08 | 0x02  # and clk/8
     r.DDRB = ddr
 
 
@@ -168,3 +169,26 @@ def test_timer1_output_needs_its_ddr_bit_and_its_com_bits():
     assert [p for t, n, p in mcu.take_outputs() if n == "OC1B"] == [(0.0, 20 * MS)]
     r.TCCR1A = 0x20 | 0x01  # WGM11:10 = 1: another mode, which the model does not drive
     assert [p for t, n, p in mcu.take_outputs() if n == "OC1B"] == []  # still 0
+
+
+def test_timer1_icr1_takes_a_write_only_in_a_mode_that_uses_it_as_top():
+    """Datasheet: ICR1 can only be written in a mode that uses it for TOP; written before the
+    mode (a start-up in the wrong order) it stays 0, and the servos would get no 20 ms frame."""
+    chip = Atmega128("mech")
+    r = chip.regs
+    r.ICR1H, r.ICR1L = 39999 >> 8, 39999 & 0xFF  # mode 0 still
+    assert (r.ICR1L, r.ICR1H) == (0, 0)
+    r.TCCR1A, r.TCCR1B = 0x02, 0x18
+    r.ICR1H, r.ICR1L = 39999 >> 8, 39999 & 0xFF
+    assert (r.ICR1L, r.ICR1H) == (39999 & 0xFF, 39999 >> 8)
+
+
+def test_timer1_an_ocr1x_read_leaves_temp_alone():
+    """Reading OCR1x does not use TEMP: read between ICR1H and ICR1L it cannot corrupt ICR1."""
+    chip = Atmega128("mech")
+    r = chip.regs
+    r.TCCR1A, r.TCCR1B = 0x02, 0x18
+    r.ICR1H = 39999 >> 8
+    _ = (r.OCR1BL, r.OCR1BH)
+    r.ICR1L = 39999 & 0xFF
+    assert (r.ICR1L, r.ICR1H) == (39999 & 0xFF, 39999 >> 8)

@@ -175,6 +175,7 @@ def test_debug_data_for_table_5_1():
 
 def test_route_speed_sets_every_line_and_arc_top_speed_and_caps_the_joins():
     runner = RouteRunner(DEMO_ROUTE, dict(_no_delay(), route_speed_mm_s=500.0))
-    built = [runner.build(i, 0.0) for i in range(len(DEMO_ROUTE))]
-    moving = [seg for seg, d in zip(built, DEMO_ROUTE) if d["kind"] != "turn"]
+    segments = [i for i, d in enumerate(DEMO_ROUTE) if d["kind"] != "work"]  # the work steps drive nothing
+    built = [runner.build(i, 0.0) for i in segments]
+    moving = [seg for seg, i in zip(built, segments) if DEMO_ROUTE[i]["kind"] != "turn"]
     assert all(seg.v_max == 500.0 and seg.v_end <= 500.0 for seg in moving)

@@ -52,7 +52,9 @@ def test_every_node_the_main_board_asks_answers_it(skeleton):
     assert main["timeouts"] == 0 and main["replies"] == {"mech": 1}
     assert nav["speed_frames"] >= 290 and nav["speed_errors"] == 0  # 6 s of 20 ms periods
     assert nav["box_commands"] == 2 * nav["speed_frames"]
-    assert main["mech_status"] == [s["boards"]["mech"]["state"]]
+    # idle, no action yet; the switches (PD4-6, active low): the lift down on its bottom switch,
+    # the top one and the jaw's open
+    assert main["mech_status"] == [0, 0, 0b110] and s["boards"]["mech"]["state"] == "idle"
     sent = s["boards"]["vision"]["packets"]
     assert sent >= 30 and sent - 1 <= main["vision"]["packets"] <= sent  # 6 s at 166.7 ms a frame: 35
     assert main["vision"]["overruns"] == 0 and main["vision"]["dropped"] == 0

@@ -140,7 +140,8 @@ def test_a_box_follows_a_pwm_duty_one_period_after_it_changes():
 def test_pwm_mode_duty_changes_are_recorded_and_reach_the_world(tmp_path):
     spy = []
     capture, reports = _match(tmp_path, 1000, duration_s=1.2, settings={"main.motor_link": "pwm"}, spy=spy)
-    pwm = [r for r in CaptureReader(capture) if r.kind == PWM and not r.flags & NOTE]
+    pwm = [r for r in CaptureReader(capture) if r.kind == PWM and not r.flags & NOTE
+           and r.link in ("pwm_left", "pwm_right")]  # not the mechanism's servos (docs/MECHANISM.md)
     assert {r.link for r in pwm} == {"pwm_left", "pwm_right"}
     assert all(r.payload[1] == 5_000_000 for r in pwm)
     moving = [r for r in pwm if r.payload[0] != 0.5]

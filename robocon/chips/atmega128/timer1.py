@@ -6,9 +6,12 @@ WGM13:12 = 3), the clock from CS12:0 (stopped, clk, /8, /64, /256, /1024; the ex
 clock is not modelled), a period of (ICR1 + 1) ticks, and each compare output in
 non-inverting (COM1x1:0 = 2: set at BOTTOM, cleared at the match, high for OCR1x + 1 ticks;
 OCR1x = TOP is constantly high) or inverting (3) mode. In the PWM modes OCR1x is double
-buffered: a write takes effect at the next BOTTOM, the start of the next period. The 16-bit
-registers go through the shared TEMP byte: write the high byte first, then the low byte
-(which writes both); reading the low byte latches the high byte for the read after.
+buffered: a write takes effect at the next BOTTOM, the start of the next period (with the clock
+stopped, when it starts). ICR1 can be written only in a mode that uses it as TOP (8, 10, 12,
+14): set the mode first. The 16-bit registers go through the shared TEMP byte: write the high
+byte first, then the low byte (which writes both); reading a counter's or ICR1's low byte
+latches its high byte for the read after; OCR1x reads do not use TEMP. Periods are counted
+from time zero (the prescaler runs freely), not from the clock's start.
 
 An output is a level of effort, as the LPC's PWM (chips/lpc213x/pwm.py): port ``"OC1A"``
 (``OC1B``, ``OC1C``) gets ``(duty, period_ns)`` whenever its duty or period changes. It
@@ -24,6 +27,8 @@ from robocon.units import S
 _PRESCALE = (0, 1, 8, 64, 256, 1024, 0, 0)  # CS12:0 6 and 7: the external T1 pin (not modelled)
 OUTPUTS = (("A", 5, 6), ("B", 6, 4), ("C", 7, 2))  # channel, PB pin, COM1x shift in TCCR1A
 MODE_FAST_PWM_ICR1 = 14
+ICR1_TOP_MODES = (8, 10, 12, 14)  # "the ICR1 Register can only be written when using a Waveform Generation mode
+#                                     that utilizes the ICR1 Register for defining the counter's TOP value"
 
 
 class Timer1:
@@ -76,8 +81,10 @@ class Timer1:
         self._outputs()
 
     def _w_ocr(self, channel: str, value: int) -> None:
-        if self._div() and self.mode() == MODE_FAST_PWM_ICR1:
+        if self.mode() == MODE_FAST_PWM_ICR1:  # double buffered, whether the clock runs or not
             self.pending[channel] = value
+            if not self._div():
+                return  # taken at the first BOTTOM once the clock starts (_w_tccr1b)
             if self._ev is None:
                 ticks = (self.icr + 1) * self._div()
                 # periods run from time zero while the clock runs (the prescaler is free-running)
@@ -103,6 +110,8 @@ class Timer1:
         return read
 
     def _w_icr(self, v) -> None:
+        if self.mode() not in ICR1_TOP_MODES:
+            return  # ignored by the silicon: set the mode first
         self.icr = v
         self._outputs()
 
@@ -111,7 +120,11 @@ class Timer1:
         self._outputs()
 
     def _w_tccr1b(self, v) -> None:
+        started = not self._div() and _PRESCALE[v & 7]
         self.tccr1b = v & 0xDF
+        if started and self.pending:  # the counter starts at BOTTOM: the buffered values load
+            self.ocr.update(self.pending)
+            self.pending.clear()
         self._outputs()
 
     def registers(self) -> dict:
@@ -124,7 +137,8 @@ class Timer1:
             "ICR1L": (self._r16_low(lambda: self.icr), self._w16(self._w_icr)),
         }
         for channel, _, _ in OUTPUTS:
-            table[f"OCR1{channel}H"] = (lambda: self.temp, self._w_temp)
-            table[f"OCR1{channel}L"] = (self._r16_low(lambda c=channel: self.pending.get(c, self.ocr[c])),
+            # reading OCR1x does not involve TEMP (datasheet "Accessing 16-bit Registers")
+            table[f"OCR1{channel}H"] = (lambda c=channel: self.pending.get(c, self.ocr[c]) >> 8, self._w_temp)
+            table[f"OCR1{channel}L"] = (lambda c=channel: self.pending.get(c, self.ocr[c]) & 0xFF,
                                         self._w16(lambda v, c=channel: self._w_ocr(c, v)))
         return table
