@@ -42,6 +42,8 @@ LONG = {
     "robocon match --duration 40 --video": "a 40 s match and its video",
     "robocon match --duration 10 --mode inprocess --quantum-us 100": "a 10 s match at a tenth of the quantum",
     "robocon match --duration 10 --fault rs485:ber=1e-4 --fault vision:drop=0.01": "a 10 s match",
+    "robocon match --scenario demo --duration 45 --mode inprocess": "a 45 s match, about 40 s of wall",
+    "robocon match --scenario plan --duration 75 --mode inprocess": "a 75 s match, about a minute of wall",
     "robocon reproduce gyro-drift --runs 3 --seed 1": "three runs of 3 virtual minutes (and the 21 s set-up "
                                                       "time), minutes of wall on 2 cores",
 }

@@ -23,7 +23,9 @@ each period; no pulses: it stops driving and holds where it is).
   centre, across within what the open jaw left either side of it, its middle within half the
   fingers' height of the jaw's. A block that is not there when the fingers close is not
   taken, whatever the robot meant (it stopped off the block, or was still moving). The jaw's
-  switch is pressed while it holds a block; opening it puts the block down under the jaw.
+  switch is pressed while it holds a block. Opening it flipped over the robot (at least 170 deg)
+  drops the block into the robot's hopper, where it rides for the rest of the match (ours: the
+  thesis's robot "flips the block to its place", 2.1.3); opening it elsewhere puts it down.
 
 Outputs: ``switches()`` = (bottom, top, jaw), each 0 when pressed (active low: a switch
 shorts the board's pull-up), which the world sends to the mechanism board on a change.
@@ -58,6 +60,7 @@ MECHANISM_DEFAULTS = SECTION.defaults
 
 PULSE_0_MS, PULSE_180_MS = 1.0, 2.0  # a servo's pulse widths for 0 and 180 deg (assumed, the common range)
 GRIP_TRAVEL_DEG = 90.0  # the gripper servo's horn from open (0) to shut
+STOW_DEG = 170.0  # flipped this far, an opening jaw drops its block into the robot's hopper (ours)
 
 
 def servo_angle(pulse_ms: float) -> float:
@@ -107,7 +110,8 @@ class Mechanism:
     def step(self, dt: float, find_block) -> tuple[str, str | None] | None:
         """Advance dt seconds. ``find_block(ahead_mm, z_mm)``: the free blocks near the jaw as
         (name, along_mm, across_mm, middle_z_mm, size_mm) in the jaw's frame. Returns
-        ("take", name) or ("place", name) when the jaw takes or lets go of a block."""
+        ("take", name), ("stow", name) or ("place", name) when the jaw takes a block, drops it
+        into the hopper or puts it down."""
         p = self.p
         if self.duty > 0.0:
             tension = 2.0 * p["load_n"]
@@ -128,7 +132,8 @@ class Mechanism:
             if self.held is None and after < before:
                 event = self._close_on(before, after, find_block)
             elif self.held is not None and after > before:
-                event, self.held = ("place", self.held), None
+                # opened: flipped over the robot the block drops into its hopper, else it is put down
+                event, self.held = ("stow" if self.flip >= STOW_DEG else "place", self.held), None
         return event
 
     def _close_on(self, before: float, after: float, find_block):

@@ -138,6 +138,7 @@ class World:
         #: block name -> (home point, base height there, size, colour) for the camera
         self._block_look = {b.name: (b.center, tops.get(b.on, 0.0), b.size, b.colour) for b in self.field.blocks}
         self._moved: set[str] = set()  # blocks taken from their home: on the floor when put down
+        self._hopper: set[str] = set()  # blocks our robot has stowed: they ride at its centre
         self.block_log: list[dict] = []  # take / place events for the referee
         self.others = add_other_robots(self, cfg["others"], self.start_ns)
         self.space.step(0.0)  # pymunk checks the new bodies' masses; a zero step moves nothing
@@ -229,7 +230,7 @@ class World:
     def release(self, holder: str) -> None:
         gx, gy = self.gripper_point(holder)
         for name, st in self.blocks.items():
-            if st[2] == holder:
+            if st[2] == holder and name not in self._hopper:
                 st[0], st[1], st[2] = gx, gy, None
                 self.block_log.append({"t_ns": self._t_phys, "event": "place", "robot": holder, "block": name, "at": (gx, gy)})
 
@@ -319,6 +320,8 @@ class World:
         if jaw is not None:
             if jaw[0] == "take":
                 self._take("robot", jaw[1])
+            elif jaw[0] == "stow":
+                self._hopper.add(jaw[1])  # still ours, riding in the hopper (block_positions)
             else:
                 self.release("robot")
         levels = mech.changed()
@@ -337,7 +340,9 @@ class World:
         """name -> (x, y, holder or None) of every block, a carried one at its holder's gripper point."""
         out = {}
         for name, (x, y, holder) in self.blocks.items():
-            if holder is not None:
+            if name in self._hopper:
+                x, y = self.robot.body.position
+            elif holder is not None:
                 x, y = self.gripper_point(holder)
             out[name] = (x, y, holder)
         return out

@@ -19,7 +19,7 @@ What runs where:
 from robocon.chips.lpc213x import vic
 from robocon.chips.lpc213x.ssp import SR_RNE
 from robocon.chips.lpc213x.uart import IER_RBR, LSR_DR, LSR_OE, LSR_TEMT, LSR_THRE
-from robocon.mcu_main import contact, fls, motion, motor_link, planner, route, single_basis, triangle
+from robocon.mcu_main import contact, fls, motion, motor_link, planner, route, single_basis, tasks, triangle
 from robocon.mcu_main.contact import PillarCorrection
 from robocon.mcu_main.fibre_inputs import FibreInputs
 from robocon.mcu_main.fls import Fls
@@ -44,7 +44,7 @@ VISION_OPTIONS = Section("", {
 })
 #: the build options (robocon settings main.*): each module's, joined
 OPTIONS = Section.join("", fls.OPTIONS, triangle.OPTIONS, single_basis.OPTIONS, contact.OPTIONS, motion.OPTIONS,
-                       route.OPTIONS, planner.OPTIONS, motor_link.MOTOR_OPTIONS, VISION_OPTIONS)
+                       route.OPTIONS, planner.OPTIONS, tasks.OPTIONS, motor_link.MOTOR_OPTIONS, VISION_OPTIONS)
 
 
 #: polls in a row the start button must read pressed: a glitch on the line does not start the
@@ -62,7 +62,8 @@ class MainFirmware:
     OPTIONS = OPTIONS
     #: what the build puts in this board's ROM (sim/rom.py): the start mark, the white
     #: lines and the fibre triangle it localises by (4.3), the route it drives (pFixedPath)
-    ROM_PARTS = ("start_pose", "lines", "fibre", "route", "pillars", "contact", "chassis", "grid_map")
+    ROM_PARTS = ("start_pose", "lines", "fibre", "route", "pillars", "contact", "chassis", "grid_map", "tasks",
+                 "blocks", "mechanism")
 
     def __init__(self, chip, rom=None):
         self.r = chip.regs
@@ -90,6 +91,10 @@ class MainFirmware:
         self.planner = AutoRoute(rom["grid_map"], build) if "grid_map" in rom else None
         self.plans = self.plans_failed = 0
         self.ticks = 0  # control periods since the start: the planner's clock for its obstacle marks
+        self.front_mm = rom["chassis"]["front_mm"] if "chassis" in rom else 350.0
+        # the strategy (2.3.3): with tasks in ROM the scheduler drives the route runner
+        self.tasks = tasks.TaskScheduler(rom, {k: build[k] for k in tasks.OPTIONS.settings}, self) \
+            if rom.get("tasks") else None
         self.replies = {}
         self.timeouts = 0
         self.nav_frames = 0
@@ -226,12 +231,14 @@ class MainFirmware:
         """Appendix D's ``UseAutoRoute``: plan from the FLS pose to ``target`` (autoRoute) and
         run the path it records; the planner's cycles are the superloop's busy time. 1 or 0."""
         x, y, _ = self.fls.pose()
-        ok = self.planner.autoRoute((x, y), target, now_s=self.ticks * self.control_period_s) \
-            if self.planner is not None else 0
+        ok = self.planner.autoRoute((x, y), target, now_s=self.now_s()) if self.planner is not None else 0
         route = []
         if ok:
             o = self.motion.tracking
             route = self.planner.RecordPath(o["turn_first_deg"], lambda r: motion.ArcSpeedLimit(r, o))
+            goto = self.motion.rom[self.motion.index]
+            if goto.get("back_mm"):  # ErrorProcess: planned, then Backward(500, 500) before RUN_IN_AI
+                route.insert(0, {"kind": "back", "distance_mm": goto["back_mm"], "speed_mm_s": goto["back_mm_s"]})
         yield round(self.planner.cycles * 1e9 / CCLK_HZ) if self.planner is not None else 0
         self.plans += 1
         if ok:
@@ -240,6 +247,13 @@ class MainFirmware:
             self.plans_failed += 1
             self.motion.NoPath()
         return ok
+
+    def now_s(self) -> float:
+        """The superloop's clock: control periods since the start (Timer1 wraps every 97 s)."""
+        return self.ticks * self.control_period_s
+
+    def ContactClosed(self) -> bool:
+        return bool(self.r.IO0PIN & CONTACT_PIN)
 
     # -- the mechanism (2.3.3) ------------------------------------------------------
     def DoWork(self, action_name: str):
@@ -344,6 +358,8 @@ class MainFirmware:
                 yield from self.UseAutoRoute(self.motion.goal())
             elif self.motion.state == "working":  # a mechanism action: the robot stands
                 yield from self.DoWork(self.motion.work_action())
+            if self.tasks is not None and self.started and not self.gyro_zeroing and self.motion.state != "waiting":
+                self.tasks.TaskProcess()
 
     def trace(self) -> tuple[float, float, float, float]:
         """What the board host samples for the world log (a read, no side effect): the pose,
@@ -372,6 +388,7 @@ class MainFirmware:
             "motion": self.motion.state,
             "motor_link": self.motor.report(),
             "segment": self.motion.index,
+            "tasks": self.tasks.report() if self.tasks is not None else None,
             "plans": {"made": self.plans, "failed": self.plans_failed,
                       "last": [[round(x, 1), round(y, 1)] for x, y in self.planner.path] if self.planner else None},
             "stall_pose": list(self.motion.stall_pose) if self.motion.stall_pose else None,

@@ -286,3 +286,67 @@ class GoArc(_Track):
         diff = self.s * ramp * v * self.track / self.radius + u  # right - left
         return round(v - diff / 2), round(v + diff / 2)
 
+
+
+class _FromHere:
+    """A segment that starts where the robot is when it starts (Appendix D's motions take
+    ``robotState.CurrentPoint``): ``build(pose)`` makes the segment at the first step."""
+
+    def __init__(self):
+        self.seg = None
+        self.state = "running"
+        self.v_end = 0.0
+        self.e = self.remaining_mm = self.path_error_mm = 1.0  # not 0: "not there yet" before the first step
+
+    def step(self, pose, period_s: float = 0.02) -> tuple[int, int]:
+        if self.seg is None:
+            self.seg = self.build(pose)
+        wheels = self.drive(pose, period_s)
+        s = self.seg
+        self.state, self.e, self.remaining_mm, self.path_error_mm = s.state, s.e, s.remaining_mm, s.path_error_mm
+        return wheels
+
+    def drive(self, pose, period_s):
+        return self.seg.step(pose, period_s)
+
+
+class P2PForward(_FromHere):
+    """Appendix D ``P2PForward(speed, robotState.CurrentPoint, target)``: a straight line
+    from where the robot is to ``target`` at ``speed`` mm/s, stopping there."""
+
+    kind = "line"
+
+    def __init__(self, speed_mm_s: float, target, options=None, period_s=SERIAL_PERIOD_S):
+        super().__init__()
+        self.args = (speed_mm_s, tuple(target), options, period_s)
+
+    def build(self, pose):
+        speed, target, options, period_s = self.args
+        return GoStraightLine(pose[:2], target, 0.0, speed, 0.0, options=options, period_s=period_s)
+
+
+class Backward(_FromHere):
+    """Appendix D ``Backward(distance, speed, robotState.CurrentAngle, task)`` (our reading of
+    its arguments, docs/TASKS.md): straight back along the heading it starts with,
+    ``distance_mm`` at ``speed_mm_s``, stopping there. Steered as GoStraightLine steers a robot
+    turned round: the same errors with the heading reversed, and the wheels' roles swapped
+    (a robot backing is a robot driving forward with its left and right exchanged)."""
+
+    kind = "back"
+
+    def __init__(self, distance_mm: float, speed_mm_s: float, options=None, period_s=SERIAL_PERIOD_S):
+        super().__init__()
+        self.args = (distance_mm, speed_mm_s, options, period_s)
+
+    def build(self, pose):
+        distance, speed, options, period_s = self.args
+        x, y, heading = pose
+        b = radians(heading + 180.0)
+        o = {**(options or OPTIONS.defaults), "turn_first_deg": 180.0}  # never turn round to back up
+        return GoStraightLine((x, y), (x + distance * cos(b), y + distance * sin(b)), 0.0, speed, 0.0, options=o,
+                              period_s=period_s)
+
+    def drive(self, pose, period_s):
+        x, y, heading = pose
+        left, right = self.seg.step((x, y, wrap180(heading + 180.0)), period_s)
+        return -right, -left

@@ -10,6 +10,8 @@ A route is a list of plain dicts that the board host builds from a scenario file
     {"kind": "turn", "heading_deg": 90, "rate_deg_s": 180}           (turn in place)
     {"kind": "goto", "to": [x, y]}          (plan from where the robot is: autoRoute, 6.4.1)
     {"kind": "work", "action": "grip"}      (a mechanism action, protocols/rs485.ACTION_NAMES)
+    {"kind": "back", "distance_mm": 1000, "speed_mm_s": 500}   (Appendix D Backward, from where it is)
+    {"kind": "p2p", "to": [x, y], "v_max_mm_s": 800}           (Appendix D P2PForward, from where it is)
 
 A ``goto`` stops the robot and sets ``state`` to "planning": the superloop plans
 (``MainFirmware.UseAutoRoute``) and hands the segments it recorded to ``Splice``, which
@@ -35,7 +37,7 @@ from math import atan2, degrees
 
 from robocon.mcu_main import motion
 from robocon.angles import wrap180
-from robocon.mcu_main.motion import ArcSpeedLimit, GoArc, GoStraightLine, TurnAngle
+from robocon.mcu_main.motion import ArcSpeedLimit, Backward, GoArc, GoStraightLine, P2PForward, TurnAngle
 from robocon.settings import Section
 
 OPTIONS = Section("", {
@@ -97,6 +99,10 @@ class RouteRunner:
         d, o = self.rom[i], self.tracking
         if d["kind"] == "turn":
             return TurnAngle(d["heading_deg"], d.get("rate_deg_s", o["turn_rate_deg_s"]), o)
+        if d["kind"] == "back":
+            return Backward(d["distance_mm"], d["speed_mm_s"], o, self.period_s)
+        if d["kind"] == "p2p":
+            return P2PForward(d["v_max_mm_s"], d["to"], o, self.period_s)
         v_end = 0.0 if self.ends_in_stop(i) else d.get("v_end_mm_s", 0.0)
         v_max = self.o["route_speed_mm_s"] or d.get("v_max_mm_s", 1000.0)
         v_end = min(v_end, v_max)
@@ -122,6 +128,15 @@ class RouteRunner:
             return False
         self.segment = self.build(self.index, v)
         return True
+
+    def Load(self, route_dicts):
+        """Run ``route_dicts`` from now (the task layer's paths, mcu_main/tasks.py)."""
+        self.rom = [dict(d) for d in route_dicts]
+        self.index, self.segment = -1, None
+        self.state = "running"
+        self.stall_pose = None
+        self._still = (None, None, 0.0)
+        self.next_segment()
 
     def goal(self):
         """The point the goto being planned asks for (state "planning")."""

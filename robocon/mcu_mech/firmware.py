@@ -59,7 +59,7 @@ ACTIONS = {
     ACT_READY_FLOOR: [("grip", GRIP_OPEN_US), ("flip", FLIP_FORWARD_US), ("lift", "down")],
     ACT_READY_PILLAR: [("grip", GRIP_OPEN_US), ("flip", FLIP_FORWARD_US), ("lift", "up")],
     ACT_GRIP: [("shut", GRIP_SHUT_US)],
-    ACT_STOW: [("lift", "down"), ("flip", FLIP_OVER_US)],
+    ACT_STOW: [("lift", "down"), ("flip", FLIP_OVER_US), ("grip", GRIP_OPEN_US), ("flip", FLIP_FORWARD_US)],
     ACT_RELEASE: [("grip", GRIP_OPEN_US)],
 }
 

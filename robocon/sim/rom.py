@@ -28,8 +28,8 @@ from robocon.field import contact
 from robocon.field.fibre import triangle_positions
 from robocon.field.grid import reachable_grid
 
-DEFAULT_SCENARIO = "demo"
-SCENARIO_KEYS = ("scenario", "start", "route", "settings")
+DEFAULT_SCENARIO = "match"
+SCENARIO_KEYS = ("scenario", "start", "route", "tasks", "settings")
 
 
 class ScenarioError(ValueError):
@@ -68,11 +68,23 @@ def load_scenario(name: str | None) -> dict:
         raise ScenarioError(f"--scenario: {path}: start must be [x_mm, y_mm, heading_deg], got {start!r}")
     if not isinstance(route, list) or not all(isinstance(seg, dict) and "kind" in seg for seg in route):
         raise ScenarioError(f"--scenario: {path}: route must be an array of tables with a kind")
+    tasks = data.get("tasks", [])
+    blocks = {b.name for b in load_field_once().blocks}
+    if not isinstance(tasks, list) or not all(isinstance(t, dict) and t.get("block") in blocks
+                                              and isinstance(t.get("approach_deg"), (int, float)) for t in tasks):
+        raise ScenarioError(f"--scenario: {path}: tasks must be tables with a block of the field "
+                            f"({', '.join(sorted(blocks))}) and an approach_deg")
     settings = data.get("settings", {})
     if not isinstance(settings, dict):
         raise ScenarioError(f"--scenario: {path}: [settings] must be a table of NAME = VALUE")
-    return {"name": path.stem, "about": meta.get("about", ""), "start": start, "route": route,
+    return {"name": path.stem, "about": meta.get("about", ""), "start": start, "route": route, "tasks": tasks,
             "settings": settings}
+
+
+def load_field_once():
+    from robocon.field.layout import load_field
+
+    return load_field()
 
 
 def run_settings(wiring: dict, scenario: dict, overrides: dict):
@@ -100,7 +112,16 @@ def parts(field, scenario: dict, start_pose, resolved) -> dict:
         "contact": {"reach_mm": contact.reach_mm(resolved.world)},
         # the chassis as the team measured it: the driven wheels' track (no as-built error today;
         # the seed's track error is the measuring wheels'), for the wheel differences of 5.2.3
-        "chassis": {"drive_track_mm": float(resolved.world["chassis"]["drive_track_mm"])},
+        "chassis": {"drive_track_mm": float(resolved.world["chassis"]["drive_track_mm"]),
+                    "front_mm": float(resolved.world["chassis"]["front_mm"])},
+        # the strategy (2.1.3, 2.3.3): the tasks in order, each a block of the field and how to face it
+        "tasks": scenario.get("tasks", []),
+        # the blocks as the field file places them, and on what (the floor, or a pillar's top)
+        "blocks": {b.name: {"xy": list(b.center), "on": "floor" if b.on == "floor" else "pillar", "size": b.size}
+                   for b in field.blocks},
+        # where the jaw is: ahead of the rotation centre by the chassis front and the arm (docs/MECHANISM.md)
+        "mechanism": {"jaw_reach_mm": float(resolved.world["chassis"]["front_mm"]
+                                            + resolved.world["mechanism"]["jaw_ahead_mm"])},
         # the planning map (6.3.1) for the board's own clearance, the passage its searches across
         # the halves aim at (6.3.2 2)) and the nine numbered places the operator names (6.4.1)
         "grid_map": lambda build: grid_map(field, build["plan_clearance_mm"]),
@@ -115,6 +136,8 @@ def grid_map(field, clearance_mm: float) -> dict:
             "clearance_mm": clearance_mm,
             "map": [[int(v) for v in row] for row in reachable_grid(field, clearance_mm)],
             "passage_mm": list(field.reference_points["PASSAGE"]),
+            "passage_rect": list(next(z.rect for z in field.zones if z.kind == "passage")),
+            "rival_zone_mm": list(field.reference_points["RIVAL_ZONE"]),
             "places": {str(p.number): list(p.rect) for p in field.places}}
 
 

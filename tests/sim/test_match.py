@@ -149,12 +149,12 @@ def test_bad_match_options_get_one_line_and_exit_2(args, words, tmp_path):
     assert len(lines) == 1 and words in lines[0] and "Traceback" not in result.stderr
 
 
-def test_the_quick_start_match_stands_for_the_set_up_then_drives_the_demonstration_route(tmp_path):
+def test_the_quick_start_match_stands_for_the_set_up_then_plays_the_strategy(tmp_path):
     """The README's `robocon match --duration 45` as a user types it: five board processes,
-    the default scenario (the demonstration route, scenarios/demo.toml), outputs. The robot
-    stands while its gyro board zeroes, until the referee's start at 21 s
-    (world.referee.start_s), then drives the 13 m route, stops at its end with the jaw over
-    white_own_2 and takes it: 2 points."""
+    the default scenario (the strategy, scenarios/match.toml), outputs. The robot stands while
+    its gyro board zeroes, until the referee's start at 21 s (world.referee.start_s), then runs
+    its first task: planned from the start mark to 1.1 m east of white_own_2 (5500, -3500), the
+    jaw readied, the last 0.5 m to (6100, -3500), gripped: 2 points; then the next task."""
     result = _cli("match", "--duration", "45", "--out", str(tmp_path))
     assert result.returncode == 0, result.stderr
     assert "\r" not in result.stderr  # stderr is a pipe here: no progress bar (it draws on a terminal only)
@@ -164,13 +164,13 @@ def test_the_quick_start_match_stands_for_the_set_up_then_drives_the_demonstrati
     start = [w for w in WorldLogReader(tmp_path / "world.jsonl").world() if w.t_ns <= 21 * S]
     x0, y0, _ = s["start_pose_true"]
     assert all(hypot(w.poses["robot"][0] - x0, w.poses["robot"][1] - y0) < 0.5 for w in start)
-    # the route's last line ends at (6100, -3500), then a turn to face -x: the robot stands there
-    x1, y1, h1 = s["final_pose_true"]
-    assert hypot(x1 - 6100.0, y1 + 3500.0) < 50 and abs(abs(h1) - 180.0) < 2
-    assert s["boards"]["main"]["motion"] == "done"
     takes = [(e["block"], e["points"]) for e in s["referee"]["timeline"] if e["event"] == "take"]
     assert takes == [("white_own_2", 2)] and s["referee"]["score"]["own"] == 2
+    log = s["boards"]["main"]["tasks"]["log"]
+    assert [(name, event) for _t, name, event in log[:3]] == [("white_own_2", "start"), ("white_own_2", "done"),
+                                                              ("white_centre_east", "start")]
     ex, ey, _ = s["final_pose_estimated"]
+    x1, y1, _ = s["final_pose_true"]
     assert abs(ex - x1) < 30 and abs(ey - y1) < 30
     assert s["capture_sha256"] == hashlib.sha256((tmp_path / "capture.rbcap").read_bytes()).hexdigest()
 

@@ -1,0 +1,356 @@
+"""Task scheduling (thesis 2.3.3, Appendix D): AI_TASK, TaskProcess's six stages,
+ErrorProcess, Go2NextTask and ResetPriority, on the main board.
+
+The C runs ``for (i = 1; i < 7; i++) { if (0 == (*pFunArray[i])(pTask)) i = ErrorProcess(pTask); ... }``
+with each stage function blocking until its motion ends. Here the superloop calls
+``TaskProcess`` once a control period; a stage function starts its motion on the route
+runner (``mcu_main/route.py``: plans, lines, mechanism actions) and returns None while it
+runs, then 1 (done) or 0 (failed, ``cError`` set), and the loop goes on as the C's does:
+0 -> ``i = ErrorProcess(task)``; after the sixth, the task is done and ``Go2NextTask``.
+
+The six stages are not named in the thesis; we read them from ErrorProcess's return codes
+(docs/TASKS.md): 5 "redo the mechanism action DoWork()" makes the sixth DoWork, and 2 after
+a re-plan "RUN_IN_AI" makes the third the one that drives the path:
+
+1. ``PathInit``: the task's EndPoint and grip pose from its block (ROM ``blocks``);
+2. ``ReadyWork``: the mechanism readied for the block (floor or pillar height);
+3. ``RunPath``: to EndPoint on a planned path (``goto``: autoRoute, 6.3);
+4. ``Approach``: the last straight metre to the grip pose, slowly (``P2PForward``);
+5. ``ReachStatus``: where ``NeedReachStatus``, the front switch must be closed;
+6. ``DoWork``: grip and stow.
+
+Modes (2.3.3): the strategy's tasks run in order in forced mode (``FIX_MODE``); a failure
+drops the scheduler into scheduled mode (``AI_MODE``), where ``Go2NextTask`` takes, among
+the tasks still valid (their window holds the match time), the highest priority with the
+nearest EndPoint; a task that failed is abandoned there.
+"""
+
+from dataclasses import dataclass, field
+from math import cos, hypot, radians, sin
+
+from robocon.settings import Section, at_least
+
+TASK_DONE, MOVE_FAIL, ACHIEVE_FAIL, WORK_FAIL = 0, 1, 2, 3
+ERROR_NAMES = {TASK_DONE: "TASK_DONE", MOVE_FAIL: "MOVE_FAIL", ACHIEVE_FAIL: "ACHIEVE_FAIL", WORK_FAIL: "WORK_FAIL"}
+FIX_MODE, AI_MODE = 0, 1
+#: Appendix D's numbers
+BACK_FIRST = (1000.0, 500.0)  # Backward(1000, 500, ...) after a failure: our reading, distance mm and speed mm/s
+BACK_AFTER_PLAN = (500.0, 500.0)  # Backward(500, 500, ...) once a new path is planned
+DETOUR_Y = 3250.0  # P2PForward(800, ..., PPoint(x, -/+3250))
+DETOUR_SPEED = 800.0
+COMMON_ZONE_Y = 2000.0  # ABS(y) < 2000 (and < 2750 after "Unavailable:")
+COMMON_ZONE_Y_UNAVAILABLE = 2750.0
+
+OPTIONS = Section("", {
+    "approach_mm": (500.0, "mm", "ours: the last straight run to a block, from EndPoint to the grip pose "
+                                 "(stage 4, Approach)", at_least(0.0)),
+    "approach_mm_s": (400.0, "mm/s", "ours: its speed (slow: the jaw must stop over the block)", at_least(1.0)),
+    "move_retry": (1, "", "ours: MoveRetryTimes, re-plans after a stall before the task is given up (Appendix D)",
+                   at_least(0)),
+    "work_retry": (1, "", "ours: WorkRetryTimes, mechanism actions redone after a failure (2.3.3)", at_least(0)),
+})
+
+
+@dataclass
+class AI_TASK:
+    """``struct AITask`` (2.3.3), with the scheduled mode's priority and window."""
+
+    name: str
+    block: str
+    approach_deg: float  # the heading the robot grips with
+    StartPoint: tuple = (0.0, 0.0)
+    EndPoint: tuple = (0.0, 0.0)  # where the planned path ends: approach_mm before the grip pose
+    BlockPoint: tuple = (0.0, 0.0)  # the block
+    StopPoint: tuple = (0.0, 0.0)  # the obstacle met (UpdateMap)
+    WorkRetryTimes: int = 1
+    cError: int = TASK_DONE
+    RunningMode: int = FIX_MODE
+    MoveRetryTimes: int = 1
+    NeedReachStatus: int = 0
+    PathNum: int = 0
+    Strategy: int = 0
+    pFixedPath: list = field(default_factory=list)  # unused: our paths are planned (6.4.1)
+    pNext: "AI_TASK | None" = None
+    pPre: "AI_TASK | None" = None
+    taskPos: int = 0
+    stopIsFound: int = 0
+    FirstSecondPos: int = 0
+    GripPoint: tuple = (0.0, 0.0)
+    height: str = "floor"
+    priority: int = 0
+    window_s: tuple = (0.0, 1e9)
+
+
+class TaskScheduler:
+    """The task layer of the main board. ``rom``: the ROM's ``tasks`` (the strategy),
+    ``blocks`` and ``mechanism`` parts; ``board``: the firmware (its route runner, planner,
+    FLS, contact switch and clock)."""
+
+    def __init__(self, rom: dict, options: dict, board):
+        self.o = {**OPTIONS.defaults, **options}
+        self.board = board
+        self.blocks = rom["blocks"]
+        self.jaw_reach = rom["mechanism"]["jaw_reach_mm"]
+        self.passage_x = rom["grid_map"]["passage_rect"][2] if "grid_map" in rom else 500.0
+        self.rival_zone = tuple(rom["grid_map"]["rival_zone_mm"]) if "grid_map" in rom else (7500.0, 4250.0)
+        self.tasks = [self.AITaskInit(t, i) for i, t in enumerate(rom["tasks"])]
+        for a, b in zip(self.tasks, self.tasks[1:]):
+            a.pNext, b.pPre = b, a
+        self.pTask = self.tasks[0] if self.tasks else None
+        self.mode = FIX_MODE
+        self.i = 1
+        self.started = {}  # stage -> started (the stage's motion is loaded)
+        self.recovering = False  # ErrorProcess's path is running in stage 3
+        self.ready = None  # the height the mechanism was last readied for
+        self.halted = False
+        self.log = []  # (time s, task, event): the summary's task timeline
+        self.pFunArray = [None, self.PathInit, self.ReadyWork, self.RunPath, self.Approach, self.ReachStatus,
+                          self.DoWork]
+        if self.pTask is not None:
+            self.log.append((0.0, self.pTask.name, "start"))
+
+    # -- tasks ---------------------------------------------------------------------
+    def AITaskInit(self, spec: dict, i: int) -> AI_TASK:
+        o = self.o
+        b = self.blocks[spec["block"]]
+        t = AI_TASK(name=spec.get("name", spec["block"]), block=spec["block"], approach_deg=spec["approach_deg"],
+                    BlockPoint=tuple(b["xy"]), height=b["on"], priority=spec.get("priority", 0),
+                    window_s=tuple(spec.get("window_s", (0.0, 1e9))), taskPos=i,
+                    MoveRetryTimes=o["move_retry"], WorkRetryTimes=o["work_retry"])
+        return t
+
+    def PathInitPoints(self, t: AI_TASK):
+        """The grip pose (the jaw over the block) and EndPoint, approach_mm behind it."""
+        a = radians(t.approach_deg)
+        u = (cos(a), sin(a))
+        bx, by = t.BlockPoint
+        t.GripPoint = (bx - self.jaw_reach * u[0], by - self.jaw_reach * u[1])
+        back = self.jaw_reach + self.o["approach_mm"]
+        t.EndPoint = (bx - back * u[0], by - back * u[1])
+
+    def ResetPriority(self, now_s: float):
+        """Re-rank: a task past its window is dropped (2.3.3: priority, window and valid time)."""
+        self.tasks = [t for t in self.tasks if t.window_s[1] >= now_s]
+
+    def Go2NextTask(self, task: AI_TASK | None, mode: int) -> AI_TASK | None:
+        now = self.board.now_s()
+        if task in self.tasks:
+            self.tasks.remove(task)  # done, or abandoned
+        self.ResetPriority(now)
+        if not self.tasks:
+            return None
+        if mode == FIX_MODE:
+            return self.tasks[0]
+        x, y, _ = self.board.fls.pose()
+        valid = [t for t in self.tasks if t.window_s[0] <= now] or self.tasks
+        best = max(t.priority for t in valid)
+
+        def distance(t):
+            self.PathInitPoints(t)
+            return hypot(t.EndPoint[0] - x, t.EndPoint[1] - y)
+
+        return min((t for t in valid if t.priority == best), key=distance)
+
+    # -- the loop -------------------------------------------------------------------
+    def TaskProcess(self):
+        """One control period of ``for (i = 1; i < 7; i++)`` (2.3.3): the stages run on until
+        one has motion to wait for (at most a task's six and one more)."""
+        for _ in range(8):
+            if self.pTask is None or self.halted or not self.Stage():
+                return
+
+    def Stage(self) -> bool:
+        """The current stage once; True when it ended (the loop goes on at once)."""
+        t = self.pTask
+        r = self.pFunArray[self.i](t)
+        if r is None:
+            return False
+        self.started.pop(self.i, None)
+        if r == 0:
+            self.Log(t, f"stage {self.i} failed: {ERROR_NAMES[t.cError]}")
+            self.i = self.ErrorProcess(t)
+        elif self.i == 6:
+            t.cError = TASK_DONE
+            self.Log(t, "done")
+            self.pTask = self.Go2NextTask(t, self.mode)
+            self.i = 0
+        if self.pTask is not t:
+            self.started.clear()
+            if self.pTask is not None and self.i == 0:
+                self.Log(self.pTask, "start")
+        self.i += 1
+        return True
+
+    def Log(self, t: AI_TASK, event: str):
+        self.log.append((round(self.board.now_s(), 2), t.name, event))
+
+    def Start(self, i: int, route: list[dict]):
+        """A stage's motion, loaded once."""
+        if not self.started.get(i):
+            self.started[i] = True
+            self.board.motion.Load(route)
+
+    def Ended(self, t: AI_TASK, fail_code: int):
+        """None while the runner runs, 1 when done, 0 (cError set) when it stalled, found no
+        path or a work failed."""
+        state = self.board.motion.state
+        if state in ("running", "planning", "working", "waiting"):
+            return None
+        if state == "done":
+            return 1
+        if state == "stalled":
+            t.cError = MOVE_FAIL if fail_code != WORK_FAIL else fail_code
+            t.StopPoint = self.board.fls.pose()[:2]
+        else:
+            t.cError = fail_code
+        return 0
+
+    # -- the six stages ------------------------------------------------------------
+    def PathInit(self, t: AI_TASK):
+        self.PathInitPoints(t)
+        t.StartPoint = self.board.fls.pose()[:2]
+        return 1
+
+    def ReadyWork(self, t: AI_TASK):
+        if not t.block:
+            return 1
+        self.Start(2, [self.ReadyAction(t)])
+        r = self.Ended(t, WORK_FAIL)
+        if r == 1:
+            self.ready = t.height
+        return r
+
+    def RunPath(self, t: AI_TASK):
+        if self.recovering:  # ErrorProcess loaded the path (its goto planned at the end)
+            self.started[3] = True
+        self.Start(3, [{"kind": "goto", "to": list(t.EndPoint)}])
+        r = self.Ended(t, ACHIEVE_FAIL)
+        if r == 0 and self.recovering and self.board.motion.state == "no path":
+            self.NoRoute(t)  # the re-plan failed: the next task's path, still stage 3
+            return None
+        if r is not None:
+            self.recovering = False
+        return r
+
+    def Approach(self, t: AI_TASK):
+        if not t.block:  # the rival zone's task (NoTaskLeft) has nothing to take: there it ends
+            return 1
+        ready = [] if self.ready == t.height else [self.ReadyAction(t)]  # a task entered at stage 3
+        self.Start(4, ready + [{"kind": "p2p", "to": list(t.GripPoint), "v_max_mm_s": self.o["approach_mm_s"]},
+                               {"kind": "turn", "heading_deg": t.approach_deg}])
+        r = self.Ended(t, ACHIEVE_FAIL)
+        if r is not None:
+            self.ready = t.height
+        return r
+
+    def ReadyAction(self, t: AI_TASK) -> dict:
+        return {"kind": "work", "action": "ready pillar" if t.height != "floor" else "ready floor"}
+
+    def ReachStatus(self, t: AI_TASK):
+        if not t.NeedReachStatus:
+            return 1
+        if self.board.ContactClosed():
+            return 1
+        t.cError = ACHIEVE_FAIL
+        return 0
+
+    def DoWork(self, t: AI_TASK):
+        if not t.block:
+            return 1
+        self.Start(6, [{"kind": "work", "action": "grip"}, {"kind": "work", "action": "stow"}])
+        r = self.Ended(t, WORK_FAIL)
+        if r is not None:
+            self.ready = "floor" if r == 1 else self.ready  # stow leaves the carriage down
+        return r
+
+    # -- ErrorProcess (Appendix D) -----------------------------------------------------
+    def Detour(self, t: AI_TASK, zone_y: float) -> list[dict]:
+        """Robot and target in different halves, the robot in the common zone and out of the
+        passage: a quarter turn, to y = -/+3250, and back (Appendix D)."""
+        x, y, _ = self.board.fls.pose()
+        if y * t.EndPoint[1] < 0 and abs(y) < zone_y and x > self.passage_x:
+            s = -1.0 if y < 0 else 1.0
+            return [{"kind": "turn", "heading_deg": 90.0 * s}, {"kind": "p2p", "to": [x, s * DETOUR_Y],
+                                                                 "v_max_mm_s": DETOUR_SPEED},
+                    {"kind": "turn", "heading_deg": -90.0 * s}]
+        return []
+
+    def Recover(self, t: AI_TASK, target, zone_y: float = COMMON_ZONE_Y) -> int:
+        """Back off, detour if need be, then plan to ``target`` and, planned, back 500 more
+        (``Backward(500, 500)`` before ``RUN_IN_AI``): return 2, the path run by stage 3."""
+        back, speed = BACK_FIRST
+        route = [{"kind": "back", "distance_mm": back, "speed_mm_s": speed}] + self.Detour(t, zone_y)
+        route.append({"kind": "goto", "to": list(target), "back_mm": BACK_AFTER_PLAN[0],
+                      "back_mm_s": BACK_AFTER_PLAN[1]})
+        self.board.motion.Load(route)
+        self.recovering = True
+        return 2
+
+    def UpdateMap(self, t: AI_TASK):
+        """The obstacle ahead of the robot into the planner's map: the cells round the point just
+        beyond its front (6.2.3, Appendix D ``UpdateMap(CurrentPoint, CurrentAngle)``)."""
+        planner = self.board.planner
+        if planner is None:
+            return
+        x, y, h = self.board.fls.pose()
+        ahead = self.board.front_mm + planner.cell
+        ox, oy = x + ahead * cos(radians(h)), y + ahead * sin(radians(h))
+        c = planner.Cell((ox, oy))
+        planner.UpdateMap([(c[0] + dh, c[1] + dv) for dh in (-1, 0, 1) for dv in (-1, 0, 1)], self.board.now_s())
+
+    def ErrorProcess(self, t: AI_TASK) -> int:
+        """Appendix D's ``uint8 ErrorProcess(AI_TASK_POINTER pCurrentTask)``: the next stage - 1."""
+        if t.cError in (MOVE_FAIL, ACHIEVE_FAIL):
+            self.UpdateMap(t)
+            if t.MoveRetryTimes > 0:
+                t.MoveRetryTimes -= 1
+                return self.Recover(t, t.EndPoint)
+            # "如果是第二次碰撞, 放弃当前任务, 执行下一个任务": the next task, planned from here
+            self.mode = AI_MODE
+            return self.NextTask(t)
+        if t.cError == WORK_FAIL:
+            if t.WorkRetryTimes > 0:  # "再执行一遍机构动作 DoWork()"
+                t.WorkRetryTimes -= 1
+                return 5
+            self.mode = AI_MODE
+            return self.NextTask(t)
+        return 1
+
+    def NextTask(self, t: AI_TASK) -> int:
+        self.Log(t, "given up")
+        nxt = self.Go2NextTask(t, AI_MODE)
+        if nxt is None:
+            return self.NoTaskLeft(t)
+        self.pTask = nxt
+        self.PathInitPoints(nxt)
+        self.Log(nxt, "start")
+        return self.Recover(nxt, nxt.EndPoint)
+
+    def NoRoute(self, t: AI_TASK):
+        """The re-plan failed ("Unavailable:"): the next task, its detour at |y| < 2750, its path
+        run by stage 3 (where the robot is)."""
+        self.mode = AI_MODE
+        self.Log(t, "no path: given up")
+        nxt = self.Go2NextTask(t, AI_MODE)
+        if nxt is None:
+            self.NoTaskLeft(t)
+            return
+        self.pTask = nxt
+        self.PathInitPoints(nxt)
+        self.Log(nxt, "start")
+        self.Recover(nxt, nxt.EndPoint, COMMON_ZONE_Y_UNAVAILABLE)
+
+    def NoTaskLeft(self, t: AI_TASK) -> int:
+        """No task left: a task to the rival's start zone (``ReferancePoint[RIVAL_ZONE]``); the
+        listing ends in ``while(1);`` when even that cannot be planned: the robot stands."""
+        zone = AI_TASK(name="rival zone", block="", approach_deg=0.0, EndPoint=self.rival_zone,
+                       GripPoint=self.rival_zone, RunningMode=AI_MODE)
+        self.pTask = zone
+        self.recovering = True
+        self.board.motion.Load([{"kind": "goto", "to": list(self.rival_zone)}])
+        self.Log(zone, "start")
+        return 2
+
+    def report(self) -> dict:
+        return {"mode": "forced" if self.mode == FIX_MODE else "scheduled", "task": self.pTask.name if self.pTask else None,
+                "stage": self.i, "left": [t.name for t in self.tasks], "log": self.log}
