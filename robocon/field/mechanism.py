@@ -79,6 +79,9 @@ class Mechanism:
         self.flip_target = None  # deg, or None: no pulses
         self.grip_target = None
         self.held = None  # block name
+        #: the last time the fingers passed a block's width: the nearest block's place in the jaw's
+        #: frame then (what decides a pick-up: docs/MECHANISM.md), for the summary and Table 5.2
+        self.last_close = None
         self._switches = self.switches()
         self._top_stop = p["top_mm"] + p["overtravel_mm"]
 
@@ -142,9 +145,15 @@ class Mechanism:
         p = self.p
         if self.flip > 10.0:  # the jaw is not forward
             return None
-        for name, along, across, z_mid, size in find_block(p["jaw_ahead_mm"], self.jaw_height()):
+        near = sorted(find_block(p["jaw_ahead_mm"], self.jaw_height()), key=lambda b: abs(b[1]) + abs(b[2]))
+        recorded = False
+        for name, along, across, z_mid, size in near:
             if not after <= size < before:
                 continue
+            if not recorded:  # the nearest block the fingers passed
+                recorded = True
+                self.last_close = {"block": name, "along_mm": round(along, 1), "across_mm": round(across, 1),
+                                   "dz_mm": round(z_mid - self.jaw_height(), 1)}
             if (abs(along) <= p["finger_mm"] / 2 and 2.0 * abs(across) <= p["jaw_open_mm"] - size
                     and abs(z_mid - self.jaw_height()) <= p["finger_height_mm"] / 2):
                 self.held = name
@@ -169,7 +178,7 @@ class Mechanism:
 
     def state(self) -> dict:
         return {"z_mm": round(self.z, 1), "flip_deg": round(self.flip, 1), "jaw_mm": round(self.jaw_opening(), 1),
-                "held": self.held}
+                "held": self.held, "last_close": self.last_close}
 
 
 def _toward(x: float, target: float, step: float) -> float:

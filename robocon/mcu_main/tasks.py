@@ -112,15 +112,20 @@ class TaskScheduler:
     # -- tasks ---------------------------------------------------------------------
     def AITaskInit(self, spec: dict, i: int) -> AI_TASK:
         o = self.o
+        common = dict(priority=spec.get("priority", 0), window_s=tuple(spec.get("window_s", (0.0, 1e9))), taskPos=i,
+                      MoveRetryTimes=o["move_retry"], WorkRetryTimes=o["work_retry"])
+        if "to" in spec:  # a place to reach, nothing to take (Table 6.1's basket zones)
+            to = tuple(spec["to"])
+            return AI_TASK(name=spec.get("name", f"to {to[0]:.0f},{to[1]:.0f}"), block="",
+                           approach_deg=spec.get("approach_deg", 0.0), EndPoint=to, GripPoint=to, **common)
         b = self.blocks[spec["block"]]
-        t = AI_TASK(name=spec.get("name", spec["block"]), block=spec["block"], approach_deg=spec["approach_deg"],
-                    BlockPoint=tuple(b["xy"]), height=b["on"], priority=spec.get("priority", 0),
-                    window_s=tuple(spec.get("window_s", (0.0, 1e9))), taskPos=i,
-                    MoveRetryTimes=o["move_retry"], WorkRetryTimes=o["work_retry"])
-        return t
+        return AI_TASK(name=spec.get("name", spec["block"]), block=spec["block"], approach_deg=spec["approach_deg"],
+                       BlockPoint=tuple(b["xy"]), height=b["on"], **common)
 
     def PathInitPoints(self, t: AI_TASK):
         """The grip pose (the jaw over the block) and EndPoint, approach_mm behind it."""
+        if not t.block:
+            return
         a = radians(t.approach_deg)
         u = (cos(a), sin(a))
         bx, by = t.BlockPoint

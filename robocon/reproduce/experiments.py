@@ -35,6 +35,7 @@ SETTING_ROUTE_SPEED = "main.route_speed_mm_s"  # every line's and arc's v_max fo
 SETTING_START = "world.referee.start_s"  # the referee's start signal (field/referee.py)
 SETTING_ZEROING = "gyro.zero_cal_s"  # the gyro board's zeroing from power-on (mcu_gyro/)
 SETTING_START_DELAY = "main.start_delay_s"  # the route's wait after the start (mcu_main/route.py)
+SETTING_PLAN_SPEED = "main.plan_speed_mm_s"  # a planned path's top speed (mcu_main/planner.py)
 
 
 def clock_start_s(values: dict) -> float:
@@ -50,6 +51,10 @@ def route_start_s(values: dict) -> float:
     return clock_start_s(values) + float(values.get(SETTING_START_DELAY, 0.0))
 
 THESIS_FILE = "thesis.toml"
+#: trials that stand for seconds, not a match's set-up: the gyro board zeroes for 2 s, the start at 2.1 s
+#: (short scenario runs, the issue's "not whole matches"; a 2 s zeroing still averages the bias to
+#: 0.01 deg/s, docs/FIELD.md "Gyro noise")
+QUICK_START = {SETTING_ZEROING: 2.0, SETTING_START: 2.1}
 
 
 @functools.cache
@@ -64,6 +69,7 @@ class Group:
     labels: dict  # what the JSON rows say of it (speed_mps, motor_link, order)
     settings: dict  # the run's --set overrides
     thesis: dict | None = None  # the thesis's row for it, when there is one row a group
+    scenario: str | None = None  # its own scenario (none: the experiment's)
 
 
 @dataclass(frozen=True)
@@ -122,6 +128,24 @@ def _build() -> dict:
             settings={SETTING_LOCALISATION: "triangle", SETTING_ROUTE_SPEED: round(table_51["speed_mps"] * 1000.0)},
             measure="path_distance", tabulate="by_part",
             chart=(("mean", "mean_mm", "mean_mm", "mean_sd_mm"), ("max", "max_mm", "max_mm", None))),
+        Experiment(
+            "table-5.2", "pick-up trials: a block taken at the end of a path run at speed (5.4)",
+            scenario="table-5.2-yellow", duration_s=15.0, runs=thesis()["table-5.2"]["runs"],
+            groups=tuple(Group(row["case"], {"case": row["case"], "speed_mps": row["speed_mps"]},
+                               {SETTING_PLAN_SPEED: round(row["speed_mps"] * 1000.0)}, row,
+                               scenario=f"table-5.2-{row['case']}")
+                         for row in thesis()["table-5.2"]["rows"]),
+            settings=QUICK_START, measure="pickup", tabulate="rates", settle=clock_start_s,
+            chart=(("rate", "rate", "rate", None),)),
+        Experiment(
+            "table-6.1", "an obstacle on the way, then the target reached at 1.5 m/s (6.4.2)",
+            scenario="table-6.1-white", duration_s=40.0, runs=thesis()["table-6.1"]["runs"],
+            groups=tuple(Group(row["case"], {"case": row["case"], "speed_mps": thesis()["table-6.1"]["speed_mps"]},
+                               {}, row, scenario=f"table-6.1-{row['case']}")
+                         for row in thesis()["table-6.1"]["rows"]),
+            settings={**QUICK_START, SETTING_PLAN_SPEED: round(thesis()["table-6.1"]["speed_mps"] * 1000.0)},
+            measure="reach", tabulate="rates", settle=clock_start_s,
+            chart=(("rate", "rate", "rate", None),)),
         Experiment(
             "gyro-drift", "the gyro standing still: the estimated heading's change in 3 minutes (3.5.3)",
             scenario="still", duration_s=thesis()["gyro-drift"]["rows"][0]["time_min"] * 60.0, runs=5,

@@ -230,13 +230,75 @@ def sd(values) -> float | None:
     return sqrt(sum((v - m) ** 2 for v in values) / (len(values) - 1))
 
 
-#: what an experiment's ``measure`` names: (window's samples, the main board's ROM) -> the run's numbers
+#: the jaw's tolerances (world.mechanism defaults, docs/MECHANISM.md): what a missed pick-up missed by
+def _jaw_limits() -> dict:
+    from robocon.field.mechanism import MECHANISM_DEFAULTS as m
+
+    return {"along": m["finger_mm"] / 2, "across": (m["jaw_open_mm"] - 150.0) / 2, "dz": m["finger_height_mm"] / 2}
+
+
+def _task_events(summary) -> list[str]:
+    tasks = (summary.get("boards", {}).get("main", {}) or {}).get("tasks") or {}
+    return [event for _t, _name, event in tasks.get("log", [])]
+
+
+def _why_not(summary, events) -> str:
+    """The cause of a pick-up or a trip that did not come off, from what the run recorded."""
+    if any("ACHIEVE_FAIL" in e for e in events) or any("no path" in e for e in events):
+        return "no path"
+    if any("MOVE_FAIL" in e for e in events):
+        return "stalled on the way"
+    close = (summary.get("mechanism") or {}).get("last_close")
+    if close is None:
+        return "not there in time"
+    lim = _jaw_limits()
+    if abs(close["dz_mm"]) > lim["dz"]:
+        return "jaw at the wrong height"
+    if abs(close["along_mm"]) > lim["along"]:
+        return "stopped short of the block" if close["along_mm"] > 0 else "stopped past the block"
+    if abs(close["across_mm"]) > lim["across"]:
+        return "stopped beside the block"
+    return "other"
+
+
+def pickup(rom, summary) -> dict:
+    """Table 5.2: was the task's block taken (the referee's take), and if not, why."""
+    block = rom["tasks"][0]["block"]
+    taken = any(e["event"] == "take" and e.get("robot") == "robot" and e.get("block") == block
+                for e in summary["referee"]["timeline"])
+    out = {"success": taken, "cause": None if taken else _why_not(summary, _task_events(summary))}
+    close = (summary.get("mechanism") or {}).get("last_close")
+    if close:
+        out.update({k: close[k] for k in ("along_mm", "across_mm", "dz_mm")})
+    return out
+
+
+REACH_MM = 150.0  # ours: a place counts as reached with the robot's centre this close to it
+
+
+def reach(rom, summary) -> dict:
+    """Table 6.1: the target reached after the obstacle: a block taken, or a place within REACH_MM."""
+    task = rom["tasks"][0]
+    if "block" in task:
+        return pickup(rom, summary)
+    x, y = summary["final_pose_true"][:2]
+    d = hypot(x - task["to"][0], y - task["to"][1])
+    ok = d <= REACH_MM
+    events = _task_events(summary)
+    return {"success": ok, "distance_mm": round(d, 1),
+            "cause": None if ok else (_why_not(summary, events) if events else "not there in time")}
+
+
+#: what an experiment's ``measure`` names: (window's samples, the main board's ROM, the run's summary)
+#: -> the run's numbers
 MEASURES = {
-    "end_error": lambda pairs, rom: end_error(pairs),
-    "crossings": lambda pairs, rom: {"crossings": crossings(pairs, rom["lines"], rom["route"]),
-                                     "heading_deg": heading_of(*_first_line(rom["route"]))},
-    "path_distance": lambda pairs, rom: path_distance(pairs, rom["route"]),
-    "heading_drift": lambda pairs, rom: heading_drift(pairs),
+    "end_error": lambda pairs, rom, summary: end_error(pairs),
+    "crossings": lambda pairs, rom, summary: {"crossings": crossings(pairs, rom["lines"], rom["route"]),
+                                              "heading_deg": heading_of(*_first_line(rom["route"]))},
+    "path_distance": lambda pairs, rom, summary: path_distance(pairs, rom["route"]),
+    "heading_drift": lambda pairs, rom, summary: heading_drift(pairs),
+    "pickup": lambda pairs, rom, summary: pickup(rom, summary),
+    "reach": lambda pairs, rom, summary: reach(rom, summary),
 }
 
 

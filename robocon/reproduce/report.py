@@ -124,7 +124,48 @@ def _per_run(exp, results) -> list[dict]:
     return rows
 
 
-TABLES = {"per_group": _per_group, "crossings": _crossings, "by_part": _by_part, "per_run": _per_run}
+def binomial_interval(p: float, n: int, level: float = 0.95) -> tuple[int, int]:
+    """The central ``level`` interval of a binomial(n, p) count: the successes [lo, hi] a rate p
+    gives in n trials with probability at least ``level`` (each tail at most (1 - level) / 2)."""
+    from math import comb
+
+    pmf = [comb(n, k) * p ** k * (1 - p) ** (n - k) for k in range(n + 1)]
+    tail = (1 - level) / 2
+    lo, acc = 0, 0.0
+    while lo < n and acc + pmf[lo] <= tail:
+        acc += pmf[lo]
+        lo += 1
+    hi, acc = n, 0.0
+    while hi > 0 and acc + pmf[hi] <= tail:
+        acc += pmf[hi]
+        hi -= 1
+    return lo, hi
+
+
+def _rates(exp, results) -> list[dict]:
+    """Tables 5.2 and 6.1: per case the trials, the successes, the rate and the failures by cause,
+    and whether our count lies in the 95 % interval the thesis's rate gives for our trials."""
+    rows = []
+    for g in exp.groups:
+        ok = _ok(results, g.key)
+        n = len(ok)
+        k = sum(1 for m in ok if m["success"])
+        causes: dict = {}
+        for m in ok:
+            cause = m["cause"]
+            if cause:
+                causes[cause] = causes.get(cause, 0) + 1
+        t = g.thesis
+        lo, hi = binomial_interval(t["rate"], n) if n else (0, 0)
+        rows.append({**g.labels, "thesis": {"trials": t["trials"], "success": t["success"], "rate": t["rate"]},
+                     "robocon": {"trials": n, "success": k, "rate": round(k / n, 4) if n else None,
+                                 "failures": dict(sorted(causes.items())),
+                                 "thesis_interval_95": [lo, hi], "inside": bool(n) and lo <= k <= hi}})
+    return rows
+
+
+TABLES = {"per_group": _per_group, "crossings": _crossings, "by_part": _by_part, "per_run": _per_run,
+          "rates": _rates}
 
 
 def tabulate(exp, results, runs: int, seed: int, sets: dict, duration_scale: float = 1.0) -> dict:
@@ -190,6 +231,15 @@ def _md_rows(exp, table) -> tuple[list, list]:
                  _pm(r["robocon"]["mean_mm"], r["robocon"]["mean_sd_mm"]), _f(r["robocon"]["true_mean_mm"]),
                  _pm(r["robocon"].get("true_signed_mean_mm"), r["robocon"].get("true_signed_sd_mm"), 1)]
                 for r in rows]
+    elif exp.tabulate == "rates":
+        head = ["case", "m/s", "thesis", "ours", "thesis's 95 % interval for our trials", "inside", "failures ours"]
+        body = [[r["case"], _f(r["speed_mps"], 1),
+                 f"{r['thesis']['success']}/{r['thesis']['trials']} ({100 * r['thesis']['rate']:.1f} %)",
+                 f"{r['robocon']['success']}/{r['robocon']['trials']}"
+                 + (f" ({100 * r['robocon']['rate']:.1f} %)" if r["robocon"]["rate"] is not None else ""),
+                 "{}..{}".format(*r["robocon"]["thesis_interval_95"]), "yes" if r["robocon"]["inside"] else "no",
+                 ", ".join(f"{c}: {n}" for c, n in r["robocon"]["failures"].items()) or "none"]
+                for r in rows]
     else:
         head = ["run", "drift thesis deg", "drift ours deg", "signed ours deg", "true heading change deg"]
         body = [[str(r["run"]), _f(r["thesis"]["drift_deg"], 2), _f(r["robocon"].get("drift_deg"), 3),
@@ -229,6 +279,8 @@ def _label(exp, row) -> str:
         return str(row["crossing"])
     if exp.tabulate == "by_part":
         return f"{row['part']} {row['motor_link'][:3]} {row['order'][:3]}"
+    if exp.tabulate == "rates":
+        return f"{row['case']} {row['speed_mps']:g} m/s"
     return f"run {row['run']}"
 
 

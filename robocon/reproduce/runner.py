@@ -78,13 +78,17 @@ def plan(exp: exps.Experiment, runs: int, seed: int, out, sets: dict | None = No
     if not 0 < duration_scale <= 1:
         raise PlanError(f"--duration-scale: {duration_scale:g} is outside (0, 1]")
     sets = dict(sets or {})
-    try:
-        scenario = rom.load_scenario(exp.scenario)
-    except rom.ScenarioError as exc:
-        raise PlanError(f"{exp.name}: {exc}") from None
+    scenarios = {}
+    for name in {g.scenario or exp.scenario for g in exp.groups}:
+        try:
+            scenarios[name] = rom.load_scenario(name)
+        except rom.ScenarioError as exc:
+            raise PlanError(f"{exp.name}: {exc}") from None
     wiring = wiring_mod.load(None)
     tasks = []
     for group in exp.groups:
+        scenario_name = group.scenario or exp.scenario  # a group may run a scenario of its own (Table 5.2's cases)
+        scenario = scenarios[scenario_name]
         own = {**exp.settings, **group.settings}
         taken = sorted(set(sets) & set(own))
         if taken:
@@ -96,7 +100,7 @@ def plan(exp: exps.Experiment, runs: int, seed: int, out, sets: dict | None = No
             raise PlanError(f"{exp.name} {group.key}: {exc}") from None
         settle = exp.settle(resolved.values)
         for i in range(runs):
-            tasks.append(Task(exp.name, group.key, i, run_seed(seed, i), settings, exp.scenario,
+            tasks.append(Task(exp.name, group.key, i, run_seed(seed, i), settings, scenario_name,
                               settle + exp.duration_s * duration_scale, settle,
                               str(run_folder(out, exp.name, group.key, i)), exp.measure))
     return tasks
@@ -114,13 +118,13 @@ def run_task(task: Task) -> dict:
                       settings=dict(task.settings), scenario=task.scenario)
     result = {"group": task.group, "run": task.index + 1, "seed": task.seed, "measure": None, "error": None}
     try:
-        run_match(cfg)
+        summary = run_match(cfg)
     except BoardFault as exc:
         result["error"] = str(exc)
         return result
     rom = CaptureReader(Path(task.out) / "capture.rbcap").header["rom"]["main"]
     pairs = metrics.window(metrics.samples(Path(task.out) / WORLDLOG_NAME), round(task.window_start_s * S))
-    result["measure"] = metrics.MEASURES[task.measure](pairs, rom)
+    result["measure"] = metrics.MEASURES[task.measure](pairs, rom, summary)
     return result
 
 

@@ -582,6 +582,7 @@ def _summary(cfg: MatchConfig, match: Match, referee, start_pose, estimated, wal
             "score": referee.score(),
             "timeline": referee.events(),
         },
+        "mechanism": match.world.mechanism.state(),  # our robot's mechanism as it ended (docs/MECHANISM.md)
         "outputs": made,
     }
 

@@ -70,10 +70,16 @@ def load_scenario(name: str | None) -> dict:
         raise ScenarioError(f"--scenario: {path}: route must be an array of tables with a kind")
     tasks = data.get("tasks", [])
     blocks = {b.name for b in load_field_once().blocks}
-    if not isinstance(tasks, list) or not all(isinstance(t, dict) and t.get("block") in blocks
-                                              and isinstance(t.get("approach_deg"), (int, float)) for t in tasks):
+    def task_ok(t) -> bool:
+        if not isinstance(t, dict):
+            return False
+        if "to" in t:
+            return isinstance(t["to"], list) and len(t["to"]) == 2 and all(isinstance(v, (int, float)) for v in t["to"])
+        return t.get("block") in blocks and isinstance(t.get("approach_deg"), (int, float))
+
+    if not isinstance(tasks, list) or not all(task_ok(t) for t in tasks):
         raise ScenarioError(f"--scenario: {path}: tasks must be tables with a block of the field "
-                            f"({', '.join(sorted(blocks))}) and an approach_deg")
+                            f"({', '.join(sorted(blocks))}) and an approach_deg, or a point to = [x, y]")
     settings = data.get("settings", {})
     if not isinstance(settings, dict):
         raise ScenarioError(f"--scenario: {path}: [settings] must be a table of NAME = VALUE")

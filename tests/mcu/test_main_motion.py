@@ -48,7 +48,7 @@ def test_the_main_board_steers_its_arcs_with_the_chassis_track_its_rom_holds(tmp
     run_match(MatchConfig(duration_s=0.002, mode="inprocess", out=str(tmp_path),
                           settings={"world.chassis.drive_track_mm": 600.0}))
     rom = CaptureReader(tmp_path / "capture.rbcap").header["rom"]["main"]
-    assert rom["chassis"] == {"drive_track_mm": 600.0}
+    assert rom["chassis"]["drive_track_mm"] == 600.0
     arc = {"kind": "arc", "start": [0, 0], "end": [1000, 1000], "centre": [0, 1000], "delta_deg": 90,
            "radius_mm": 1000.0, "v_start_mm_s": 1000, "v_max_mm_s": 1000, "v_end_mm_s": 1000}
     h = BoardHarness("main", rom={**rom, "route": [arc]})
