@@ -89,9 +89,12 @@ class MainFirmware:
                                   period_s=self.control_period_s)
         # the planner on the grid map in ROM (6.3): a route's goto plans from where the robot is
         self.planner = AutoRoute(rom["grid_map"], build) if "grid_map" in rom else None
+        if self.planner is not None:  # a Backward stops short of a blocked cell behind (docs/TASKS.md)
+            self.motion.free_behind = lambda pose, d: self.planner.FreeBehind(pose, d)
         self.plans = self.plans_failed = 0
         self.ticks = 0  # control periods since the start: the planner's clock for its obstacle marks
         self.front_mm = rom["chassis"]["front_mm"] if "chassis" in rom else 350.0
+        self.half_width_mm = rom["chassis"]["width_mm"] / 2 if "chassis" in rom else 300.0
         # the strategy (2.3.3): with tasks in ROM the scheduler drives the route runner
         self.tasks = tasks.TaskScheduler(rom, {k: build[k] for k in tasks.OPTIONS.settings}, self) \
             if rom.get("tasks") else None
@@ -109,6 +112,7 @@ class MainFirmware:
         self.vision_overruns = 0  # OE seen on UART0 (never, if the interrupt keeps up)
         self.mech_status = None
         self.work = None  # the mechanism action in progress: [action, sent]
+        self.async_work = None  # an action started on the way (StartWork): [action, sent]
         self.works = {"done": 0, "failed": 0}
         self._rs485 = rs485.Parser()
         self._vision = vision.Parser()
@@ -267,6 +271,11 @@ class MainFirmware:
             self.EndWork(False)
             return
         if not self.work[1]:
+            if self.async_work is not None:  # an action started on the way (StartWork) runs still
+                status = yield from self.Rs485Transact(rs485.ADDR_MECH, rs485.CMD_STATUS)
+                if status is not None and len(status) >= 2 and status[0] == rs485.MECH_MOVING:
+                    return
+                self.async_work = None
             reply = yield from self.Rs485Transact(rs485.ADDR_MECH, rs485.CMD_ACTION, bytes((action,)))
             self.work[1] = reply is not None and reply[:1] == bytes((action,))
             return
@@ -278,6 +287,15 @@ class MainFirmware:
             self.work[1] = False
         elif status[0] in (rs485.MECH_DONE, rs485.MECH_FAILED):
             self.EndWork(status[0] == rs485.MECH_DONE)
+
+    def StartWork(self, action_name: str):
+        """Start a mechanism action without stopping (the robot drives on): its ACTION goes out in
+        the next period's bus slot; the next DoWork waits until the board is no longer moving."""
+        self.async_work = [next(n for n, name in rs485.ACTION_NAMES.items() if name == action_name), False]
+
+    def SendStartedWork(self):
+        reply = yield from self.Rs485Transact(rs485.ADDR_MECH, rs485.CMD_ACTION, bytes((self.async_work[0],)))
+        self.async_work[1] = reply is not None
 
     def EndWork(self, ok: bool):
         self.works["done" if ok else "failed"] += 1
@@ -358,6 +376,8 @@ class MainFirmware:
                 yield from self.UseAutoRoute(self.motion.goal())
             elif self.motion.state == "working":  # a mechanism action: the robot stands
                 yield from self.DoWork(self.motion.work_action())
+            elif self.async_work is not None and not self.async_work[1]:
+                yield from self.SendStartedWork()
             if self.tasks is not None and self.started and not self.gyro_zeroing and self.motion.state != "waiting":
                 self.tasks.TaskProcess()
 

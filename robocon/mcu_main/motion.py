@@ -159,6 +159,7 @@ class _Track:
         self.steer = Pid(kp, ti, td, o["steer_ratio"], o["steer_min_mm_s"], o["steer_max_mm_s"], period_s=period_s)
         self.stop = Pid(o["stop_kp_per_s"], o["stop_ti_s"], 0.0, 1.0, 0.0, INT16_MAX, period_s=period_s)  # <= v_max
         self.stopping = False
+        self.along0 = None  # where along the segment the robot began it (profile)
         self.turn = None  # the turn in place first, if any
         self.started = False
         self.state = "running"
@@ -166,9 +167,13 @@ class _Track:
         self.e = self.along_mm = self.remaining_mm = self.path_error_mm = 0.0
 
     def profile(self) -> float:
-        """Mean speed of the trapezoid at the robot's place (constant acceleration over the distances)."""
+        """Mean speed of the trapezoid at the robot's place (constant acceleration over the distances),
+        the acceleration counted from where the robot began the segment (a robot behind a line's
+        start, as after ErrorProcess's Backward, speeds up from there, not from the start)."""
         vs, vm, ve = self.v_start, self.v_max, self.v_end
-        s, r = max(0.0, self.along_mm), max(0.0, self.remaining_mm)
+        if self.along0 is None:
+            self.along0 = min(0.0, self.along_mm)
+        s, r = max(0.0, self.along_mm - self.along0), max(0.0, self.remaining_mm)
         up = sqrt(vs * vs + (vm * vm - vs * vs) * min(1.0, s / self.accel_mm)) if self.accel_mm > 0 else vm
         down = sqrt(ve * ve + (vm * vm - ve * ve) * min(1.0, r / self.decel_mm)) if self.decel_mm > 0 else vm
         return max(self.o["v_creep_mm_s"], min(up, down, vm))
@@ -334,17 +339,23 @@ class Backward(_FromHere):
 
     kind = "back"
 
-    def __init__(self, distance_mm: float, speed_mm_s: float, options=None, period_s=SERIAL_PERIOD_S):
+    def __init__(self, distance_mm: float, speed_mm_s: float, options=None, period_s=SERIAL_PERIOD_S, limit=None):
+        """``limit(pose, distance)``: how far the robot may back from ``pose`` (the planner's map)."""
         super().__init__()
         self.args = (distance_mm, speed_mm_s, options, period_s)
+        self.limit = limit
 
     def build(self, pose):
         distance, speed, options, period_s = self.args
+        if self.limit is not None:
+            distance = self.limit(pose, distance)
         x, y, heading = pose
         b = radians(heading + 180.0)
         o = {**(options or OPTIONS.defaults), "turn_first_deg": 180.0}  # never turn round to back up
-        return GoStraightLine((x, y), (x + distance * cos(b), y + distance * sin(b)), 0.0, speed, 0.0, options=o,
-                              period_s=period_s)
+        # at its speed at once, as a C loop setting both wheels back would (the boxes' current limit
+        # makes the ramp): a robot pressed against what stopped it gets clear in the first periods
+        return GoStraightLine((x, y), (x + distance * cos(b), y + distance * sin(b)), speed, speed, 0.0,
+                              accel_mm=0.0, options=o, period_s=period_s)
 
     def drive(self, pose, period_s):
         x, y, heading = pose

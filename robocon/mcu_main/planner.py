@@ -112,6 +112,20 @@ class AutoRoute:
         for c in cells:
             self.marks[tuple(c)] = now_s + self.o["obstacle_mark_s"]
 
+    def FreeBehind(self, pose, distance_mm: float, step_mm: float = 25.0) -> float:
+        """How far the robot can back from ``pose`` (x, y, heading) up to ``distance_mm`` before its
+        centre enters a blocked cell other than the one it is in (Backward, docs/TASKS.md)."""
+        x, y, h = pose
+        c, s = cos(radians(h)), sin(radians(h))
+        here = self.Cell((x, y))
+        d = 0.0
+        while d + step_mm <= distance_mm:
+            cell = self.Cell((x - (d + step_mm) * c, y - (d + step_mm) * s))
+            if cell != here and not self.Free(*cell):
+                break
+            d += step_mm
+        return d if d + step_mm <= distance_mm else distance_mm
+
     def SetObstaclePlaces(self, digits: str):
         """The operator's obstacle places, digits 1..9 (6.4.1), "" for none."""
         self.blockedPlaces = digits

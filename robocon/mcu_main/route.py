@@ -86,6 +86,7 @@ class RouteRunner:
         self.stall_pose = None
         self._still = (None, None, 0.0)  # mileage, heading, seconds without motion
         self._last = (0, 0)
+        self.free_behind = None  # (pose, distance) -> how far a "back" may go (the planner's map), None: all
 
     def ends_in_stop(self, i: int) -> bool:
         if i + 1 >= len(self.rom):
@@ -100,7 +101,7 @@ class RouteRunner:
         if d["kind"] == "turn":
             return TurnAngle(d["heading_deg"], d.get("rate_deg_s", o["turn_rate_deg_s"]), o)
         if d["kind"] == "back":
-            return Backward(d["distance_mm"], d["speed_mm_s"], o, self.period_s)
+            return Backward(d["distance_mm"], d["speed_mm_s"], o, self.period_s, limit=self.free_behind)
         if d["kind"] == "p2p":
             return P2PForward(d["v_max_mm_s"], d["to"], o, self.period_s)
         v_end = 0.0 if self.ends_in_stop(i) else d.get("v_end_mm_s", 0.0)

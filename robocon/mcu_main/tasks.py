@@ -13,7 +13,7 @@ The six stages are not named in the thesis; we read them from ErrorProcess's ret
 a re-plan "RUN_IN_AI" makes the third the one that drives the path:
 
 1. ``PathInit``: the task's EndPoint and grip pose from its block (ROM ``blocks``);
-2. ``ReadyWork``: the mechanism readied for the block (floor or pillar height);
+2. ``ReadyWork``: the mechanism readied for the block (floor or pillar height), on the way;
 3. ``RunPath``: to EndPoint on a planned path (``goto``: autoRoute, 6.3);
 4. ``Approach``: the last straight metre to the grip pose, slowly (``P2PForward``);
 5. ``ReachStatus``: where ``NeedReachStatus``, the front switch must be closed;
@@ -48,6 +48,9 @@ OPTIONS = Section("", {
     "move_retry": (1, "", "ours: MoveRetryTimes, re-plans after a stall before the task is given up (Appendix D)",
                    at_least(0)),
     "work_retry": (1, "", "ours: WorkRetryTimes, mechanism actions redone after a failure (2.3.3)", at_least(0)),
+    "obstacle_radius_mm": (450.0, "mm", "ours: the obstacle a stall marks in the map (UpdateMap), a robot of this "
+                                        "radius against the front: the other robots are 700-800 mm boxes",
+                           at_least(0.0)),
 })
 
 
@@ -217,13 +220,12 @@ class TaskScheduler:
         return 1
 
     def ReadyWork(self, t: AI_TASK):
-        if not t.block:
-            return 1
-        self.Start(2, [self.ReadyAction(t)])
-        r = self.Ended(t, WORK_FAIL)
-        if r == 1:
+        """The mechanism readied for the block, on the way: its ACTION goes out and the robot
+        drives on (DoWork waits for it to finish)."""
+        if t.block and self.ready != t.height:
+            self.board.StartWork(self.ReadyAction(t)["action"])
             self.ready = t.height
-        return r
+        return 1
 
     def RunPath(self, t: AI_TASK):
         if self.recovering:  # ErrorProcess loaded the path (its goto planned at the end)
@@ -240,13 +242,10 @@ class TaskScheduler:
     def Approach(self, t: AI_TASK):
         if not t.block:  # the rival zone's task (NoTaskLeft) has nothing to take: there it ends
             return 1
-        ready = [] if self.ready == t.height else [self.ReadyAction(t)]  # a task entered at stage 3
-        self.Start(4, ready + [{"kind": "p2p", "to": list(t.GripPoint), "v_max_mm_s": self.o["approach_mm_s"]},
-                               {"kind": "turn", "heading_deg": t.approach_deg}])
-        r = self.Ended(t, ACHIEVE_FAIL)
-        if r is not None:
-            self.ready = t.height
-        return r
+        self.ReadyWork(t)  # a task entered at stage 3 by ErrorProcess: ready it now
+        self.Start(4, [{"kind": "p2p", "to": list(t.GripPoint), "v_max_mm_s": self.o["approach_mm_s"]},
+                       {"kind": "turn", "heading_deg": t.approach_deg}])
+        return self.Ended(t, ACHIEVE_FAIL)
 
     def ReadyAction(self, t: AI_TASK) -> dict:
         return {"kind": "work", "action": "ready pillar" if t.height != "floor" else "ready floor"}
@@ -264,8 +263,8 @@ class TaskScheduler:
             return 1
         self.Start(6, [{"kind": "work", "action": "grip"}, {"kind": "work", "action": "stow"}])
         r = self.Ended(t, WORK_FAIL)
-        if r is not None:
-            self.ready = "floor" if r == 1 else self.ready  # stow leaves the carriage down
+        if r == 1:
+            self.ready = None  # stow leaves the carriage down, the jaw open and forward
         return r
 
     # -- ErrorProcess (Appendix D) -----------------------------------------------------
@@ -292,16 +291,29 @@ class TaskScheduler:
         return 2
 
     def UpdateMap(self, t: AI_TASK):
-        """The obstacle ahead of the robot into the planner's map: the cells round the point just
-        beyond its front (6.2.3, Appendix D ``UpdateMap(CurrentPoint, CurrentAngle)``)."""
+        """The obstacle met into the planner's map (6.2.3, Appendix D ``UpdateMap(CurrentPoint,
+        CurrentAngle)``; "程序中应该将电子地图中哪几个位置置 1" is, the thesis says, the hard part).
+        Ours: an obstacle of ``main.obstacle_radius_mm`` touching the robot's front, its centre that
+        far beyond it; every cell whose centre is nearer it than that radius and half the chassis's
+        width (so that the robot's centre keeps off it) is marked, until the marks expire."""
         planner = self.board.planner
         if planner is None:
             return
         x, y, h = self.board.fls.pose()
-        ahead = self.board.front_mm + planner.cell
+        radius = self.o["obstacle_radius_mm"]
+        ahead = self.board.front_mm + radius
         ox, oy = x + ahead * cos(radians(h)), y + ahead * sin(radians(h))
+        keep = radius + self.board.half_width_mm
+        n = int(keep // planner.cell) + 1
         c = planner.Cell((ox, oy))
-        planner.UpdateMap([(c[0] + dh, c[1] + dv) for dh in (-1, 0, 1) for dv in (-1, 0, 1)], self.board.now_s())
+        cells = []
+        for dh in range(-n, n + 1):
+            for dv in range(-n, n + 1):
+                cx, cy = planner.Centre((c[0] + dh, c[1] + dv))
+                if hypot(cx - ox, cy - oy) < keep:
+                    cells.append((c[0] + dh, c[1] + dv))
+        t.StopPoint = (ox, oy)
+        planner.UpdateMap(cells, self.board.now_s())
 
     def ErrorProcess(self, t: AI_TASK) -> int:
         """Appendix D's ``uint8 ErrorProcess(AI_TASK_POINTER pCurrentTask)``: the next stage - 1."""

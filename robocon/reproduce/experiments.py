@@ -51,10 +51,12 @@ def route_start_s(values: dict) -> float:
     return clock_start_s(values) + float(values.get(SETTING_START_DELAY, 0.0))
 
 THESIS_FILE = "thesis.toml"
-#: trials that stand for seconds, not a match's set-up: the gyro board zeroes for 2 s, the start at 2.1 s
-#: (short scenario runs, the issue's "not whole matches"; a 2 s zeroing still averages the bias to
-#: 0.01 deg/s, docs/FIELD.md "Gyro noise")
-QUICK_START = {SETTING_ZEROING: 2.0, SETTING_START: 2.1}
+#: trials that stand for a moment, not a match's set-up: the gyro board zeroes for 0.3 s, the start at
+#: 0.4 s (short scenario runs, not whole matches: over a 10 s trial 0.3 s of averaging leaves the heading
+#: within hundredths of a degree, docs/FIELD.md "Gyro noise"); the webcam off: nothing in a trial reads
+#: the laptop
+SETTING_CAMERA_FPS = "world.camera.fps"
+TRIAL = {SETTING_ZEROING: 0.3, SETTING_START: 0.4, SETTING_CAMERA_FPS: 0.0}
 
 
 @functools.cache
@@ -130,12 +132,12 @@ def _build() -> dict:
             chart=(("mean", "mean_mm", "mean_mm", "mean_sd_mm"), ("max", "max_mm", "max_mm", None))),
         Experiment(
             "table-5.2", "pick-up trials: a block taken at the end of a path run at speed (5.4)",
-            scenario="table-5.2-yellow", duration_s=15.0, runs=thesis()["table-5.2"]["runs"],
+            scenario="table-5.2-yellow", duration_s=8.5, runs=thesis()["table-5.2"]["runs"],
             groups=tuple(Group(row["case"], {"case": row["case"], "speed_mps": row["speed_mps"]},
                                {SETTING_PLAN_SPEED: round(row["speed_mps"] * 1000.0)}, row,
                                scenario=f"table-5.2-{row['case']}")
                          for row in thesis()["table-5.2"]["rows"]),
-            settings=QUICK_START, measure="pickup", tabulate="rates", settle=clock_start_s,
+            settings=TRIAL, measure="pickup", tabulate="rates", settle=clock_start_s,
             chart=(("rate", "rate", "rate", None),)),
         Experiment(
             "table-6.1", "an obstacle on the way, then the target reached at 1.5 m/s (6.4.2)",
@@ -143,7 +145,7 @@ def _build() -> dict:
             groups=tuple(Group(row["case"], {"case": row["case"], "speed_mps": thesis()["table-6.1"]["speed_mps"]},
                                {}, row, scenario=f"table-6.1-{row['case']}")
                          for row in thesis()["table-6.1"]["rows"]),
-            settings={**QUICK_START, SETTING_PLAN_SPEED: round(thesis()["table-6.1"]["speed_mps"] * 1000.0)},
+            settings={**TRIAL, SETTING_PLAN_SPEED: round(thesis()["table-6.1"]["speed_mps"] * 1000.0)},
             measure="reach", tabulate="rates", settle=clock_start_s,
             chart=(("rate", "rate", "rate", None),)),
         Experiment(

@@ -119,7 +119,8 @@ def parts(field, scenario: dict, start_pose, resolved) -> dict:
         # the chassis as the team measured it: the driven wheels' track (no as-built error today;
         # the seed's track error is the measuring wheels'), for the wheel differences of 5.2.3
         "chassis": {"drive_track_mm": float(resolved.world["chassis"]["drive_track_mm"]),
-                    "front_mm": float(resolved.world["chassis"]["front_mm"])},
+                    "front_mm": float(resolved.world["chassis"]["front_mm"]),
+                    "width_mm": float(resolved.world["chassis"]["width_mm"])},
         # the strategy (2.1.3, 2.3.3): the tasks in order, each a block of the field and how to face it
         "tasks": scenario.get("tasks", []),
         # the blocks as the field file places them, and on what (the floor, or a pillar's top)

@@ -35,7 +35,9 @@ class Board:
         self.motion = RouteRunner([], options={**RouteRunner([]).o, "start_delay_s": 0.0})
         self.planner = AutoRoute(grid_map(FIELD, PLAN_OPTIONS.defaults["plan_clearance_mm"]))
         self.front_mm = 350.0
+        self.half_width_mm = 300.0
         self.t = 0.0
+        self.started_work = []  # StartWork's actions: the mechanism readied on the way
         rom = {"tasks": strategy, "blocks": BLOCKS, "mechanism": {"jaw_reach_mm": 600.0},
                "grid_map": grid_map(FIELD, 500.0)}
         self.sched = TaskScheduler(rom, {}, self)
@@ -45,6 +47,9 @@ class Board:
 
     def ContactClosed(self):
         return False
+
+    def StartWork(self, action):
+        self.started_work.append(action)
 
     def period(self, ending=None):
         """One control period: the motion ends as ``ending`` says first (None: still running)."""
@@ -60,13 +65,13 @@ class Board:
 
 def test_a_task_runs_its_six_stages_then_the_next_in_forced_order():
     """white_own_2 at (5500, -3500), gripped facing 180: the jaw 600 ahead puts the grip pose at
-    (6100, -3500) and EndPoint 500 further east, (6600, -3500)."""
+    (6100, -3500) and EndPoint 500 further east, (6600, -3500). The mechanism is readied on the
+    way (its ACTION sent, the robot driving on)."""
     b = Board()
     s = b.sched
-    b.period()  # stage 1 at once, stage 2 loads the mechanism's ready
+    b.period()  # stages 1 and 2 at once, stage 3 loads the path
     assert s.pTask.EndPoint == (6600.0, -3500.0) and s.pTask.GripPoint == (6100.0, -3500.0)
-    assert b.loaded() == [{"kind": "work", "action": "ready floor"}]
-    b.period("done")
+    assert b.started_work == ["ready floor"]
     assert b.loaded() == [{"kind": "goto", "to": [6600.0, -3500.0]}]
     b.period()  # still running: nothing new
     assert b.loaded() == [{"kind": "goto", "to": [6600.0, -3500.0]}]
@@ -75,7 +80,8 @@ def test_a_task_runs_its_six_stages_then_the_next_in_forced_order():
     b.period("done")  # stage 5 (no reach status) passes at once, stage 6 loads
     assert b.loaded() == [{"kind": "work", "action": "grip"}, {"kind": "work", "action": "stow"}]
     b.period("done")
-    assert s.pTask.block == "butter" and s.mode == FIX_MODE and s.i == 2  # the next, in order
+    assert s.pTask.block == "butter" and s.mode == FIX_MODE and s.i == 3  # the next, in order, on its way
+    assert b.started_work == ["ready floor", "ready pillar"]
     assert [e for _t, _n, e in s.log] == ["start", "done", "start"]
 
 
@@ -83,15 +89,19 @@ def test_a_first_stall_backs_off_marks_the_map_and_plans_again():
     b = Board(pose=(6800.0, -3500.0, 180.0))
     s = b.sched
     b.period()
-    b.period("done")  # ready
     b.period("stalled")  # on the way to EndPoint: MOVE_FAIL
     t = s.pTask
     assert t.cError == MOVE_FAIL and t.MoveRetryTimes == 0 and s.i == 3 and s.recovering
     assert b.loaded() == [{"kind": "back", "distance_mm": 1000.0, "speed_mm_s": 500.0},
                           {"kind": "goto", "to": [6600.0, -3500.0], "back_mm": 500.0}]
-    # the obstacle: a cell beyond the front (350 + 250 = 600 ahead, at (6200, -3500)) and its neighbours
-    h, v = b.planner.Cell((6200.0, -3500.0))
-    assert set(b.planner.marks) == {(h + dh, v + dv) for dh in (-1, 0, 1) for dv in (-1, 0, 1)}
+    # the obstacle: a 450 mm robot against the front, its centre 350 + 450 = 800 ahead at (6000, -3500);
+    # marked, every cell whose centre is within 450 + 300 = 750 of it, by hand from the cells' centres
+    marks = set(b.planner.marks)
+    for h in range(1, 33):
+        for v in range(1, 39):
+            cx, cy = b.planner.Centre((h, v))
+            assert ((h, v) in marks) == (((cx - 6000.0) ** 2 + (cy + 3500.0) ** 2) ** 0.5 < 750.0)
+    assert b.sched.pTask.StopPoint == (6000.0, -3500.0)
 
 
 def test_a_second_stall_gives_the_task_up_for_the_best_next_one_in_scheduled_mode():
@@ -99,7 +109,6 @@ def test_a_second_stall_gives_the_task_up_for_the_best_next_one_in_scheduled_mod
     b = Board(pose=(6800.0, -3500.0, 180.0))
     s = b.sched
     b.period()
-    b.period("done")
     b.period("stalled")
     b.period("stalled")  # the recovery stalled too: MoveRetryTimes is spent
     assert s.mode == AI_MODE and s.pTask.block == "butter" and s.i == 3
@@ -114,7 +123,6 @@ def test_across_the_halves_from_the_common_zone_the_detour_comes_first():
     b = Board(pose=(3000.0, -1000.0, 90.0), strategy=[{"block": "white_rival_2", "approach_deg": 0.0}])
     s = b.sched
     b.period()
-    b.period("done")
     b.period("stalled")
     assert b.loaded() == [{"kind": "back", "distance_mm": 1000.0, "speed_mm_s": 500.0},
                           {"kind": "turn", "heading_deg": -90.0}, {"kind": "p2p", "to": [3000.0, -3250.0]},
@@ -127,7 +135,6 @@ def test_across_the_halves_from_the_common_zone_the_detour_comes_first():
 def test_no_detour_in_the_passage_or_out_of_the_common_zone(pose):
     b = Board(pose=pose, strategy=[{"block": "white_rival_2", "approach_deg": 0.0}])
     b.period()
-    b.period("done")
     b.period("stalled")
     assert [d["kind"] for d in b.loaded()] == ["back", "goto"]
 
@@ -135,7 +142,7 @@ def test_no_detour_in_the_passage_or_out_of_the_common_zone(pose):
 def test_a_work_failure_redoes_do_work_once_then_moves_on():
     b = Board(pose=(6600.0, -3500.0, 180.0))
     s = b.sched
-    for ending in (None, "done", "done", "done"):  # to stage 6
+    for ending in (None, "done", "done"):  # to stage 6
         b.period(ending)
     assert b.loaded()[0] == {"kind": "work", "action": "grip"}
     b.period("work failed")
@@ -149,7 +156,6 @@ def test_a_failed_re_plan_goes_to_the_next_task_and_with_none_left_to_the_rival_
     b = Board(pose=(6800.0, -3500.0, 180.0), strategy=[{"block": "white_own_2", "approach_deg": 180.0}])
     s = b.sched
     b.period()
-    b.period("done")
     b.period("stalled")  # recovery loaded: back, goto
     b.period("no path")  # its goto found no path ("Unavailable:"): no task left
     assert s.pTask.name == "rival zone"
@@ -165,6 +171,5 @@ def test_achieve_fail_when_no_path_is_planned_then_recovers():
     b = Board(pose=(6800.0, -3500.0, 180.0))
     s = b.sched
     b.period()
-    b.period("done")
     b.period("no path")  # stage 3's own plan failed (not a recovery): ACHIEVE_FAIL, ErrorProcess
     assert s.pTask.cError == ACHIEVE_FAIL and s.recovering and s.i == 3
