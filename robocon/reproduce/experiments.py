@@ -149,6 +149,12 @@ def _build() -> dict:
             measure="reach", tabulate="rates", settle=clock_start_s,
             chart=(("rate", "rate", "rate", None),)),
         Experiment(
+            "match-scores", "whole matches of the strategy: the score and when each block was taken",
+            scenario="match", duration_s=180.0, runs=10,
+            groups=(Group("match", {}, {}, thesis()["match-scores"]["rows"][0]),),
+            measure="score", tabulate="scores", settle=clock_start_s,
+            chart=(("score", "own", "own", None),)),
+        Experiment(
             "gyro-drift", "the gyro standing still: the estimated heading's change in 3 minutes (3.5.3)",
             scenario="still", duration_s=thesis()["gyro-drift"]["rows"][0]["time_min"] * 60.0, runs=5,
             groups=(Group("still", {}, {}),),

@@ -289,6 +289,17 @@ def reach(rom, summary) -> dict:
             "cause": None if ok else (_why_not(summary, events) if events else "not there in time")}
 
 
+def score(rom, summary) -> dict:
+    """A whole match: the referee's score, the blocks our robot took and when (s from the start
+    signal), and the tasks given up."""
+    start = next((e["t_ns"] for e in summary["referee"]["timeline"] if e["event"] == "match_start"), 0)
+    takes = {e["block"]: round((e["t_ns"] - start) / 1e9, 1) for e in summary["referee"]["timeline"]
+             if e["event"] == "take" and e.get("robot") == "robot"}
+    events = _task_events(summary)
+    return {"own": summary["referee"]["score"]["own"], "rival": summary["referee"]["score"]["rival"],
+            "takes": takes, "given_up": sum(1 for e in events if e == "given up")}
+
+
 #: what an experiment's ``measure`` names: (window's samples, the main board's ROM, the run's summary)
 #: -> the run's numbers
 MEASURES = {
@@ -299,6 +310,7 @@ MEASURES = {
     "heading_drift": lambda pairs, rom, summary: heading_drift(pairs),
     "pickup": lambda pairs, rom, summary: pickup(rom, summary),
     "reach": lambda pairs, rom, summary: reach(rom, summary),
+    "score": lambda pairs, rom, summary: score(rom, summary),
 }
 
 

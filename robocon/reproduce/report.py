@@ -164,8 +164,23 @@ def _rates(exp, results) -> list[dict]:
     return rows
 
 
+def _scores(exp, results) -> list[dict]:
+    """Whole matches: a row a run (its score, the blocks taken and when, the tasks given up) and a
+    last row over the runs: the score's mean, sd and range and each block's share of matches."""
+    ok = [(r["run"], r["measure"]) for r in results if r["error"] is None]
+    rows = [{"run": run, "thesis": {}, "robocon": m} for run, m in ok]
+    own = [m["own"] for _run, m in ok]
+    blocks = sorted({b for _run, m in ok for b in m["takes"]})
+    rows.append({"run": "all", "thesis": {}, "robocon": {
+        "matches": len(ok), "own_mean": mean(own), "own_sd": sd(own),
+        "own_min": min(own, default=None), "own_max": max(own, default=None),
+        "taken_share": {b: round(sum(1 for _r, m in ok if b in m["takes"]) / len(ok), 3) for b in blocks},
+        "take_time_mean_s": {b: round(mean([m["takes"][b] for _r, m in ok if b in m["takes"]]), 1) for b in blocks}}})
+    return rows
+
+
 TABLES = {"per_group": _per_group, "crossings": _crossings, "by_part": _by_part, "per_run": _per_run,
-          "rates": _rates}
+          "rates": _rates, "scores": _scores}
 
 
 def tabulate(exp, results, runs: int, seed: int, sets: dict, duration_scale: float = 1.0) -> dict:
@@ -240,6 +255,16 @@ def _md_rows(exp, table) -> tuple[list, list]:
                  "{}..{}".format(*r["robocon"]["thesis_interval_95"]), "yes" if r["robocon"]["inside"] else "no",
                  ", ".join(f"{c}: {n}" for c, n in r["robocon"]["failures"].items()) or "none"]
                 for r in rows]
+    elif exp.tabulate == "scores":
+        head = ["run", "score own", "blocks taken (s after the start signal)", "tasks given up"]
+        body = [[str(r["run"]), _f(r["robocon"]["own"]),
+                 ", ".join(f"{b} {t:g}" for b, t in r["robocon"]["takes"].items()) or "none",
+                 _f(r["robocon"]["given_up"])] for r in rows[:-1]]
+        a = rows[-1]["robocon"] if rows else {}
+        if a:
+            body.append(["all", f"{_pm(a['own_mean'], a['own_sd'], 1)} ({_f(a['own_min'])} .. {_f(a['own_max'])})",
+                         ", ".join(f"{b} {100 * v:.0f} % at {a['take_time_mean_s'][b]:g} s"
+                                   for b, v in a["taken_share"].items()), ""])
     else:
         head = ["run", "drift thesis deg", "drift ours deg", "signed ours deg", "true heading change deg"]
         body = [[str(r["run"]), _f(r["thesis"]["drift_deg"], 2), _f(r["robocon"].get("drift_deg"), 3),
@@ -281,6 +306,8 @@ def _label(exp, row) -> str:
         return f"{row['part']} {row['motor_link'][:3]} {row['order'][:3]}"
     if exp.tabulate == "rates":
         return f"{row['case']} {row['speed_mps']:g} m/s"
+    if exp.tabulate == "scores":
+        return f"run {row['run']}"
     return f"run {row['run']}"
 
 

@@ -48,6 +48,43 @@ def test_the_thesis_numbers_are_the_thesis_s():
     assert rows[7]["runs"][1] == [237, 750]  # (250,750) ... (237,750)
     assert rows[16]["runs"][0] == [210, -4250]  # printed (210,4250): our reading restores the sign
     assert rows[16]["runs"][5] == [250, -4013]  # run 6's failure, printed (250,4013)
+    # 表 5.2: 黄块（2.5m/s） 200 185 92.5%; 己方白块（3m/s） 200 188 94.0%; 对方白块（2m/s） 200 179 89.5%
+    t52 = {r["case"]: r for r in t["table-5.2"]["rows"]}
+    assert [(t52[c]["speed_mps"], t52[c]["trials"], t52[c]["success"], t52[c]["rate"]) for c in ("yellow", "own", "rival")] \
+        == [(2.5, 200, 185, 0.925), (3.0, 200, 188, 0.94), (2.0, 200, 179, 0.895)]
+    # 表 6.1: 速度 1.5m/s; 对方小白 20 16 80%; 对方半场己方篮区 20 17 85%; 对方半场对方篮区 20 19 95%
+    t61 = {r["case"]: r for r in t["table-6.1"]["rows"]}
+    assert t["table-6.1"]["speed_mps"] == 1.5
+    assert [(t61[c]["trials"], t61[c]["success"]) for c in ("white", "own-basket", "rival-basket")] == \
+        [(20, 16), (20, 17), (20, 19)]
+
+
+def test_the_thesis_s_95_percent_interval_by_hand():
+    """binomial(20, 0.8): P(K <= 11) = 0.0100, P(K <= 12) = 0.0321 > 0.025, so the low end is 12;
+    P(K >= 20) = 0.8^20 = 0.0115 <= 0.025 and P(K >= 19) = 0.0692, so the high end is 19.
+    binomial(200, 0.925): P(K <= 176) = 0.0156, P(K <= 177) = 0.0274; P(K >= 193) = 0.0150,
+    P(K >= 192) = 0.0324: 177 .. 192."""
+    from robocon.reproduce.report import binomial_interval
+
+    assert binomial_interval(0.8, 20) == (12, 19)
+    assert binomial_interval(0.925, 200) == (177, 192)
+
+
+def test_a_pick_up_s_cause_comes_from_the_task_log_and_the_jaw():
+    from robocon.reproduce.metrics import pickup
+
+    rom = {"tasks": [{"block": "butter", "approach_deg": 90.0}]}
+    base = {"referee": {"timeline": []}, "boards": {"main": {"tasks": {"log": []}}}}
+    taken = {**base, "referee": {"timeline": [{"event": "take", "robot": "robot", "block": "butter"}]}}
+    assert pickup(rom, taken)["success"] and pickup(rom, taken)["cause"] is None
+    short = {**base, "mechanism": {"last_close": {"block": "butter", "along_mm": 75.0, "across_mm": 0.0, "dz_mm": 0.0}}}
+    assert pickup(rom, short)["cause"] == "stopped short of the block"  # 75 > the fingers' 60
+    beside = {**base, "mechanism": {"last_close": {"block": "butter", "along_mm": 0.0, "across_mm": -55.0,
+                                                   "dz_mm": 0.0}}}
+    assert pickup(rom, beside)["cause"] == "stopped beside the block"  # 55 > (250 - 150) / 2
+    stalled = {**base, "boards": {"main": {"tasks": {"log": [[9.0, "butter", "stage 3 failed: MOVE_FAIL"]]}}}}
+    assert pickup(rom, stalled)["cause"] == "stalled on the way"
+    assert pickup(rom, base)["cause"] == "not there in time"
 
 
 def test_table_4_2_s_reading_differs_from_the_print_only_as_docs_fidelity_says():
