@@ -6,6 +6,9 @@
 #   table-4.4   6 speeds x 5 runs of a minute     about 10 minutes
 #   table-4.5   the same                          about 10 minutes
 #   table-5.1   4 settings x 20 runs of 30 s      about 15 minutes
+#   table-5.2   3 cases x 200 trials of 9 s       about 28 minutes
+#   table-6.1   3 cases x 20 trials of 40 s       about 16 minutes
+#   match-scores 10 whole matches of 201 s        about 15 minutes
 #   gyro-drift  5 runs of 3 minutes               about 5 minutes
 # (plus the gyro board's zeroing before each run, when the firmware has that setting).
 # Usage: scripts/reproduce_all.sh [extra reproduce options, e.g. --seed 3 --workers 2]

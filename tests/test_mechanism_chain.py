@@ -41,14 +41,16 @@ def test_the_jaw_takes_the_block_it_stops_on_and_not_one_it_stops_short_of(tmp_p
     """The jaw's middle is 350 + 250 = 600 mm ahead of the rotation centre: stopped at x = 2100
     it is on the block (1500); stopped at 2250 it is 150 mm short, beyond the fingers' 60 mm:
     the jaw shuts on nothing, the mechanism board reports failed and the route stops there."""
-    s = run_match(MatchConfig(duration_s=8.0, mode="inprocess", out=str(tmp_path / "out"),
+    s = run_match(MatchConfig(duration_s=11.0, mode="inprocess", out=str(tmp_path / "out"),
                               scenario=_scenario(tmp_path, stop_x), settings=QUIET))
     main, mech = s["boards"]["main"], s["boards"]["mech"]
     timeline = s["referee"]["timeline"]
     if taken:
         assert main["works"] == {"done": 3, "failed": 0} and main["motion"] == "done"
         assert mech["state"] == "done" and mech["action"] == "stow"
-        assert main["mech_status"] == [2, 4, 0b010]  # done, stow; switches: bottom and jaw pressed
+        # done, stow; switches: the carriage down on its bottom switch, the jaw empty again (its
+        # block dropped into the hopper when the jaw opened flipped over: docs/MECHANISM.md)
+        assert main["mech_status"] == [2, 4, 0b110] and s["mechanism"]["held"] is None
         assert [(e["event"], e["block"], e["points"]) for e in timeline if e["event"] == "take"] == \
             [("take", "white_own_1", 2)]
         assert s["referee"]["score"]["own"] == 2

@@ -19,7 +19,9 @@ from robocon.units import MS
 from tests.quick import QUICK_START
 
 MATCH_NAMES = ["table-4.2", "table-4.4", "table-4.5", "table-5.1", "gyro-drift"]  # experiments run as matches
-NAMES = [*MATCH_NAMES, "vision-accuracy", "table-7.1", "table-7.2"]  # and on the laptop (tests/vision/)
+#: and the full match's (their own schema test below), and on the laptop (tests/vision/)
+NAMES = ["table-4.2", "table-4.4", "table-4.5", "table-5.1", "table-5.2", "table-6.1", "match-scores", "gyro-drift",
+         "vision-accuracy", "table-7.1", "table-7.2"]
 SCALE = 0.004  # a 3-minute window becomes 0.72 s of virtual time
 #: and the set-up time before it a 0.2 s zeroing and a start at 0.3 s, not a match's 20 s and 21 s
 QUICK = dict(QUICK_START)
@@ -230,7 +232,8 @@ def test_list_names_the_experiments(capsys):
 
 
 @pytest.mark.parametrize("argv,message", [
-    (["reproduce", "table-9.9"], "table-4.2, table-4.4, table-4.5, table-5.1, gyro-drift"),
+    (["reproduce", "table-9.9"], "table-4.2, table-4.4, table-4.5, table-5.1, table-5.2, table-6.1, match-scores, "
+                                 "gyro-drift"),
     (["reproduce", "gyro-drift", "--runs", "0"], "--runs"),
     (["reproduce", "gyro-drift", "--workers", "0"], "--workers"),
     (["reproduce", "gyro-drift", "--seed", "-1"], "--seed"),
@@ -376,3 +379,23 @@ def test_the_json_schema(name, tmp_path, monkeypatch):
     assert (tmp_path / f"{name}.png").stat().st_size > 0
     for group in exp.groups:
         assert (tmp_path / name / "runs" / group.key / "01" / "capture.rbcap").is_file()
+
+
+@pytest.mark.parametrize("name, sets", [("table-5.2", {}), ("table-6.1", {}), ("match-scores", QUICK)])
+def test_the_rates_and_scores_tables_schema(name, sets, tmp_path):
+    """Shortened runs (their trials cannot finish): the rows' shape, the thesis's side, and every
+    failure given a cause; Tables 5.2 and 6.1 bring their own short set-up (experiments.TRIAL)."""
+    table = runner.reproduce(name, runs=1, workers=2, out=tmp_path, duration_scale=SCALE, progress=False, sets=sets)
+    data = json.loads((tmp_path / f"{name}.json").read_text())
+    assert data["rows"] == table["rows"] and not data["failed"]
+    if name == "match-scores":
+        assert [r["run"] for r in data["rows"]] == [1, "all"]
+        assert set(data["rows"][0]["robocon"]) == {"own", "rival", "takes", "given_up"}
+        return
+    thesis = {r["case"]: r for r in exps.thesis()[name]["rows"]}
+    for row in data["rows"]:
+        t = thesis[row["case"]]
+        assert row["thesis"] == {"trials": t["trials"], "success": t["success"], "rate": t["rate"]}
+        ours = row["robocon"]
+        assert ours["trials"] == 1 and ours["success"] + sum(ours["failures"].values()) == 1
+        assert ours["thesis_interval_95"][0] <= ours["thesis_interval_95"][1] <= 1

@@ -26,8 +26,10 @@ MOVING_S = 1.0  # the robot sets off 0.5 s (main.start_delay_s) after the zeroin
 
 def _reports(tmp_path_factory, faults, duration_s=DURATION_S) -> dict:
     out = tmp_path_factory.mktemp("f")
+    # the demonstration route: the robot drives north from the start at once (the strategy's first
+    # plan hops off the start mark first, one wheel back)
     cfg = MatchConfig(duration_s=duration_s, mode="inprocess", faults=list(faults), out=str(out),
-                      settings=QUICK_ZERO)
+                      settings=QUICK_ZERO, scenario="demo")
     match = Match(cfg, out / "c.rbcap")
     try:
         match.start()

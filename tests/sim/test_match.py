@@ -154,7 +154,7 @@ def test_the_quick_start_match_stands_for_the_set_up_then_plays_the_strategy(tmp
     the default scenario (the strategy, scenarios/match.toml), outputs. The robot stands while
     its gyro board zeroes, until the referee's start at 21 s (world.referee.start_s), then runs
     its first task: planned from the start mark to 1.1 m east of white_own_2 (5500, -3500), the
-    jaw readied, the last 0.5 m to (6100, -3500), gripped: 2 points; then the next task."""
+    jaw readied on the way, the last 0.5 m to (6100, -3500), gripped: 2 points; then the next task."""
     result = _cli("match", "--duration", "45", "--out", str(tmp_path))
     assert result.returncode == 0, result.stderr
     assert "\r" not in result.stderr  # stderr is a pipe here: no progress bar (it draws on a terminal only)
@@ -165,13 +165,14 @@ def test_the_quick_start_match_stands_for_the_set_up_then_plays_the_strategy(tmp
     x0, y0, _ = s["start_pose_true"]
     assert all(hypot(w.poses["robot"][0] - x0, w.poses["robot"][1] - y0) < 0.5 for w in start)
     takes = [(e["block"], e["points"]) for e in s["referee"]["timeline"] if e["event"] == "take"]
-    assert takes == [("white_own_2", 2)] and s["referee"]["score"]["own"] == 2
+    assert takes[0] == ("white_own_2", 2) and s["referee"]["score"]["own"] == sum(p for _b, p in takes)
     log = s["boards"]["main"]["tasks"]["log"]
     assert [(name, event) for _t, name, event in log[:3]] == [("white_own_2", "start"), ("white_own_2", "done"),
                                                               ("white_centre_east", "start")]
     ex, ey, _ = s["final_pose_estimated"]
     x1, y1, _ = s["final_pose_true"]
-    assert abs(ex - x1) < 30 and abs(ey - y1) < 30
+    # mid-task, between line updates: within the jaw's 50 mm (docs/MECHANISM.md), the error a pick-up allows
+    assert abs(ex - x1) < 50 and abs(ey - y1) < 50
     assert s["capture_sha256"] == hashlib.sha256((tmp_path / "capture.rbcap").read_bytes()).hexdigest()
 
 

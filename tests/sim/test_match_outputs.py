@@ -36,8 +36,8 @@ OTHERS = {
 
 
 def _cfg(out, mode="inprocess", video=False, duration_s=DURATION_S):
-    # a 0.2 s zeroing, not a match's 20 s: our robot drives within the run
-    return MatchConfig(duration_s=duration_s, mode=mode, out=str(out), video=video,
+    # a 0.2 s zeroing, not a match's 20 s: our robot drives within the run, north (the demonstration route)
+    return MatchConfig(duration_s=duration_s, mode=mode, out=str(out), video=video, scenario="demo",
                        settings={"world.others": OTHERS, **QUICK_START})
 
 
