@@ -271,6 +271,9 @@ class MainFirmware:
             self.EndWork(False)
             return
         if not self.work[1]:
+            if self.async_work is not None and not self.async_work[1]:  # started, not sent yet: send it
+                yield from self.SendStartedWork()
+                return
             if self.async_work is not None:  # an action started on the way (StartWork) runs still
                 status = yield from self.Rs485Transact(rs485.ADDR_MECH, rs485.CMD_STATUS)
                 if status is not None and len(status) >= 2 and status[0] == rs485.MECH_MOVING:

@@ -12,6 +12,9 @@ A route is a list of plain dicts that the board host builds from a scenario file
     {"kind": "work", "action": "grip"}      (a mechanism action, protocols/rs485.ACTION_NAMES)
     {"kind": "back", "distance_mm": 1000, "speed_mm_s": 500}   (Appendix D Backward, from where it is)
     {"kind": "p2p", "to": [x, y], "v_max_mm_s": 800}           (Appendix D P2PForward, from where it is)
+    {"kind": "detour", "target_y": y, "zone_y": 2000, "passage_x": 1250, "y": 3250, "v_max_mm_s": 800}
+        (Appendix D: in the common zone, out of the passage, the target in the other half: a turn to
+        -/+90, P2PForward to (x, -/+3250), a turn back; tested where the robot is when it is reached)
 
 A ``goto`` stops the robot and sets ``state`` to "planning": the superloop plans
 (``MainFirmware.UseAutoRoute``) and hands the segments it recorded to ``Splice``, which
@@ -87,6 +90,7 @@ class RouteRunner:
         self._still = (None, None, 0.0)  # mileage, heading, seconds without motion
         self._last = (0, 0)
         self.free_behind = None  # (pose, distance) -> how far a "back" may go (the planner's map), None: all
+        self.pose = (0.0, 0.0, 0.0)  # the last pose step() was given (a detour is decided on it)
 
     def ends_in_stop(self, i: int) -> bool:
         if i + 1 >= len(self.rom):
@@ -124,6 +128,10 @@ class RouteRunner:
             self.state, self.segment = "done", None
             return False
         kind = self.rom[self.index]["kind"]
+        if kind == "detour":
+            self.rom[self.index:self.index + 1] = self.Detour(self.rom[self.index])
+            self.index -= 1
+            return self.next_segment()
         if kind in ("goto", "work"):
             self.state, self.segment = ("planning" if kind == "goto" else "working"), None
             return False
@@ -138,6 +146,15 @@ class RouteRunner:
         self.stall_pose = None
         self._still = (None, None, 0.0)
         self.next_segment()
+
+    def Detour(self, d: dict) -> list[dict]:
+        x, y, _ = self.pose
+        if y * d["target_y"] < 0 and abs(y) < d["zone_y"] and x > d["passage_x"]:
+            s = -1.0 if y < 0 else 1.0
+            return [{"kind": "turn", "heading_deg": 90.0 * s},
+                    {"kind": "p2p", "to": [x, s * d["y"]], "v_max_mm_s": d["v_max_mm_s"]},
+                    {"kind": "turn", "heading_deg": -90.0 * s}]
+        return []
 
     def goal(self):
         """The point the goto being planned asks for (state "planning")."""
@@ -170,6 +187,7 @@ class RouteRunner:
         """pose: the FLS (x mm, y mm, heading deg); mileage: the measuring wheels' mean
         mileage in mm (None: no stall watch)."""
         self.t += period_s
+        self.pose = tuple(pose)
         if self.state == "waiting":
             if self.t < self.o["start_delay_s"]:
                 return 0, 0

@@ -137,7 +137,8 @@ class TaskScheduler:
         t.EndPoint = (bx - back * u[0], by - back * u[1])
 
     def ResetPriority(self, now_s: float):
-        """Re-rank: a task past its window is dropped (2.3.3: priority, window and valid time)."""
+        """A task past its window is dropped (2.3.3: priority, window and valid time); the
+        priorities themselves are the strategy's and stay (ours: the thesis gives no rule)."""
         self.tasks = [t for t in self.tasks if t.window_s[1] >= now_s]
 
     def Go2NextTask(self, task: AI_TASK | None, mode: int) -> AI_TASK | None:
@@ -233,6 +234,11 @@ class TaskScheduler:
         self.Start(3, [{"kind": "goto", "to": list(t.EndPoint)}])
         r = self.Ended(t, ACHIEVE_FAIL)
         if r == 0 and self.recovering and self.board.motion.state == "no path":
+            if not t.block and t.name == "rival zone":  # "while (1);": nothing left to plan to
+                self.halted = True
+                self.Log(t, "no path: halted")
+                self.board.motion.NoPath()
+                return None
             self.NoRoute(t)  # the re-plan failed: the next task's path, still stage 3
             return None
         if r is not None:
@@ -263,27 +269,25 @@ class TaskScheduler:
             return 1
         self.Start(6, [{"kind": "work", "action": "grip"}, {"kind": "work", "action": "stow"}])
         r = self.Ended(t, WORK_FAIL)
-        if r == 1:
-            self.ready = None  # stow leaves the carriage down, the jaw open and forward
+        if r is not None:
+            self.ready = None  # stow leaves the carriage down; after a failure the jaw is reopened
         return r
 
     # -- ErrorProcess (Appendix D) -----------------------------------------------------
     def Detour(self, t: AI_TASK, zone_y: float) -> list[dict]:
         """Robot and target in different halves, the robot in the common zone and out of the
-        passage: a quarter turn, to y = -/+3250, and back (Appendix D)."""
-        x, y, _ = self.board.fls.pose()
-        if y * t.EndPoint[1] < 0 and abs(y) < zone_y and x > self.passage_x:
-            s = -1.0 if y < 0 else 1.0
-            return [{"kind": "turn", "heading_deg": 90.0 * s}, {"kind": "p2p", "to": [x, s * DETOUR_Y],
-                                                                 "v_max_mm_s": DETOUR_SPEED},
-                    {"kind": "turn", "heading_deg": -90.0 * s}]
-        return []
+        passage: a quarter turn, to y = -/+3250, and back (Appendix D). Tested where the robot is
+        when the route reaches it, after the Backward (route.py's "detour")."""
+        return [{"kind": "detour", "target_y": t.EndPoint[1], "zone_y": zone_y, "passage_x": self.passage_x,
+                 "y": DETOUR_Y, "v_max_mm_s": DETOUR_SPEED}]
 
-    def Recover(self, t: AI_TASK, target, zone_y: float = COMMON_ZONE_Y) -> int:
-        """Back off, detour if need be, then plan to ``target`` and, planned, back 500 more
-        (``Backward(500, 500)`` before ``RUN_IN_AI``): return 2, the path run by stage 3."""
+    def Recover(self, t: AI_TASK, target, zone_y: float = COMMON_ZONE_Y, first_back: bool = True) -> int:
+        """Back off (``Backward(1000, 500)``, not after "Unavailable:"), detour if need be, then plan
+        to ``target`` and, planned, back 500 more (``Backward(500, 500)`` before ``RUN_IN_AI``):
+        return 2, the path run by stage 3."""
         back, speed = BACK_FIRST
-        route = [{"kind": "back", "distance_mm": back, "speed_mm_s": speed}] + self.Detour(t, zone_y)
+        route = [{"kind": "back", "distance_mm": back, "speed_mm_s": speed}] if first_back else []
+        route += self.Detour(t, zone_y)
         route.append({"kind": "goto", "to": list(target), "back_mm": BACK_AFTER_PLAN[0],
                       "back_mm_s": BACK_AFTER_PLAN[1]})
         self.board.motion.Load(route)
@@ -350,23 +354,22 @@ class TaskScheduler:
         self.Log(t, "no path: given up")
         nxt = self.Go2NextTask(t, AI_MODE)
         if nxt is None:
-            self.NoTaskLeft(t)
+            self.NoTaskLeft(t, first_back=False)
             return
         self.pTask = nxt
         self.PathInitPoints(nxt)
         self.Log(nxt, "start")
-        self.Recover(nxt, nxt.EndPoint, COMMON_ZONE_Y_UNAVAILABLE)
+        self.Recover(nxt, nxt.EndPoint, COMMON_ZONE_Y_UNAVAILABLE, first_back=False)
 
-    def NoTaskLeft(self, t: AI_TASK) -> int:
-        """No task left: a task to the rival's start zone (``ReferancePoint[RIVAL_ZONE]``); the
-        listing ends in ``while(1);`` when even that cannot be planned: the robot stands."""
+    def NoTaskLeft(self, t: AI_TASK, first_back: bool = True) -> int:
+        """No task left: a task to the rival's start zone (``ReferancePoint[RIVAL_ZONE]``), backed
+        off, detoured and planned as any; the listing ends in ``while(1);`` when even that cannot
+        be planned: the robot then stands for the rest of the match (``halted``)."""
         zone = AI_TASK(name="rival zone", block="", approach_deg=0.0, EndPoint=self.rival_zone,
                        GripPoint=self.rival_zone, RunningMode=AI_MODE)
         self.pTask = zone
-        self.recovering = True
-        self.board.motion.Load([{"kind": "goto", "to": list(self.rival_zone)}])
         self.Log(zone, "start")
-        return 2
+        return self.Recover(zone, self.rival_zone, first_back=first_back)
 
     def report(self) -> dict:
         return {"mode": "forced" if self.mode == FIX_MODE else "scheduled", "task": self.pTask.name if self.pTask else None,

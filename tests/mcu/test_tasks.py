@@ -62,6 +62,12 @@ class Board:
         return [{k: v for k, v in d.items() if k in ("kind", "action", "to", "distance_mm", "speed_mm_s",
                                                       "heading_deg", "back_mm")} for d in self.motion.rom]
 
+    def detour_at(self, pose):
+        """The route's detour as the runner expands it with the robot at ``pose`` (after the Backward)."""
+        d = next(d for d in self.motion.rom if d["kind"] == "detour")
+        self.motion.pose = pose
+        return [{k: v for k, v in x.items() if k in ("kind", "to", "heading_deg")} for x in self.motion.Detour(d)]
+
 
 def test_a_task_runs_its_six_stages_then_the_next_in_forced_order():
     """white_own_2 at (5500, -3500), gripped facing 180: the jaw 600 ahead puts the grip pose at
@@ -92,8 +98,9 @@ def test_a_first_stall_backs_off_marks_the_map_and_plans_again():
     b.period("stalled")  # on the way to EndPoint: MOVE_FAIL
     t = s.pTask
     assert t.cError == MOVE_FAIL and t.MoveRetryTimes == 0 and s.i == 3 and s.recovering
-    assert b.loaded() == [{"kind": "back", "distance_mm": 1000.0, "speed_mm_s": 500.0},
+    assert b.loaded() == [{"kind": "back", "distance_mm": 1000.0, "speed_mm_s": 500.0}, {"kind": "detour"},
                           {"kind": "goto", "to": [6600.0, -3500.0], "back_mm": 500.0}]
+    assert b.detour_at((7000.0, -3500.0, 180.0)) == []  # the target in our half: none
     # the obstacle: a 450 mm robot against the front, its centre 350 + 450 = 800 ahead at (6000, -3500);
     # marked, every cell whose centre is within 450 + 300 = 750 of it, by hand from the cells' centres
     marks = set(b.planner.marks)
@@ -118,25 +125,28 @@ def test_a_second_stall_gives_the_task_up_for_the_best_next_one_in_scheduled_mod
 
 
 def test_across_the_halves_from_the_common_zone_the_detour_comes_first():
-    """The robot at (3000, -1000), in the common zone (|y| < 2000), out of the passage (x > 1250),
-    its target in the rival half: a turn to -90, to (3000, -3250) at 800 mm/s, a turn to 90."""
+    """Stalled at (3000, -1000) heading north, its target in the rival half: backed off 1 m to
+    (3000, -1800), still in the common zone (|y| < 2000) and out of the passage (x > 1250), the
+    detour decided there: a turn to -90, to (3000, -3250) at 800 mm/s, a turn to 90, then the plan."""
     b = Board(pose=(3000.0, -1000.0, 90.0), strategy=[{"block": "white_rival_2", "approach_deg": 0.0}])
     s = b.sched
     b.period()
     b.period("stalled")
-    assert b.loaded() == [{"kind": "back", "distance_mm": 1000.0, "speed_mm_s": 500.0},
-                          {"kind": "turn", "heading_deg": -90.0}, {"kind": "p2p", "to": [3000.0, -3250.0]},
-                          {"kind": "turn", "heading_deg": 90.0},
+    assert b.loaded() == [{"kind": "back", "distance_mm": 1000.0, "speed_mm_s": 500.0}, {"kind": "detour"},
                           {"kind": "goto", "to": [4400.0, 3500.0], "back_mm": 500.0}]
+    assert b.detour_at((3000.0, -1800.0, 90.0)) == [{"kind": "turn", "heading_deg": -90.0},
+                                                     {"kind": "p2p", "to": [3000.0, -3250.0]},
+                                                     {"kind": "turn", "heading_deg": 90.0}]
     assert s.pTask.EndPoint == (4400.0, 3500.0)
 
 
-@pytest.mark.parametrize("pose", [(625.0, -1000.0, 90.0), (3000.0, -2500.0, 90.0)])
+@pytest.mark.parametrize("pose", [(625.0, -1000.0, 90.0), (3000.0, -2100.0, 90.0)])
 def test_no_detour_in_the_passage_or_out_of_the_common_zone(pose):
-    b = Board(pose=pose, strategy=[{"block": "white_rival_2", "approach_deg": 0.0}])
+    """Where the Backward left the robot: in the passage (x < 1250), or out of the common zone."""
+    b = Board(pose=(3000.0, -1000.0, 90.0), strategy=[{"block": "white_rival_2", "approach_deg": 0.0}])
     b.period()
     b.period("stalled")
-    assert [d["kind"] for d in b.loaded()] == ["back", "goto"]
+    assert b.detour_at(pose) == []
 
 
 def test_a_work_failure_redoes_do_work_once_then_moves_on():
@@ -153,17 +163,32 @@ def test_a_work_failure_redoes_do_work_once_then_moves_on():
 
 
 def test_a_failed_re_plan_goes_to_the_next_task_and_with_none_left_to_the_rival_zone():
+    """"Unavailable:": the re-plan failed and no task is left: the rival's start zone, planned
+    (no second 1 m back-off); and when even that has no path, "while (1);": the robot stands,
+    planning nothing more."""
     b = Board(pose=(6800.0, -3500.0, 180.0), strategy=[{"block": "white_own_2", "approach_deg": 180.0}])
     s = b.sched
     b.period()
-    b.period("stalled")  # recovery loaded: back, goto
-    b.period("no path")  # its goto found no path ("Unavailable:"): no task left
+    b.period("stalled")  # recovery loaded: back, detour, goto
+    b.period("no path")  # its goto found no path: no task left
     assert s.pTask.name == "rival zone"
-    assert b.loaded() == [{"kind": "goto", "to": [7500.0, 4250.0]}]
+    # the detour first, decided at once where the robot is (here not needed), then the plan
+    assert b.loaded() == [{"kind": "goto", "to": [7500.0, 4250.0], "back_mm": 500.0}]
+    b.period("no path")  # the zone cannot be planned either
+    assert s.halted and b.motion.state == "no path"
+    n = len(s.log)
+    for _ in range(50):
+        b.period()
+    assert len(s.log) == n and s.log[-1][2] == "no path: halted"
+
+
+def test_the_rival_zone_s_task_ends_there():
+    b = Board(pose=(6800.0, -3500.0, 180.0), strategy=[{"block": "white_own_2", "approach_deg": 180.0}])
+    s = b.sched
+    b.period()
+    b.period("stalled")
+    b.period("no path")
     b.period("done")  # there: stages 4-6 have nothing to do
-    b.period()
-    b.period()
-    b.period()
     assert s.pTask is None
 
 
