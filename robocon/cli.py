@@ -329,7 +329,6 @@ def _add_plan(sub):
 
 def _cmd_plan(args) -> int:
     from robocon.field.layout import load_field
-    from robocon.mcu_main import motion
     from robocon.mcu_main.planner import BLOCKED, AutoRoute
     from robocon.mcu_main.startup import CCLK_HZ
     from robocon.settings import SettingError
@@ -359,7 +358,7 @@ def _cmd_plan(args) -> int:
     planner = AutoRoute(rom, build)
     planner.SetObstaclePlaces(args.places)
     ok = planner.autoRoute(start, goal)
-    route = planner.RecordPath(build["turn_first_deg"], lambda r: motion.ArcSpeedLimit(r, build)) if ok else []
+    route = planner.RecordPath(build) if ok else []
     ms = planner.cycles / CCLK_HZ * 1000
     print(f"search: {planner.steps} steps{' (from the goal: changeBeginEnd)' if planner.swapped else ''}, "
           f"{len(planner.searchPath)} cells, basic path {len(planner.basicPath)}, turning points "

@@ -8,7 +8,7 @@ x in [x_min + (ix-1)*cell, x_min + ix*cell], y likewise from y_min, so the white
 lines (at 250 mod 500) run along cell edges and each line crossing is a cell corner.
 A cell is blocked if any obstacle (grown by ``grid.inflate``) overlaps it.
 
-``build_grid(field, clearance_mm=C)`` is the planner's map (the main board's ROM,
+``reachable_grid(field, clearance_mm=C)`` is the planner's map (the main board's ROM,
 thesis 6.3.1: "可以到达的点置位 0, 不可到达的点置为 1"): a cell is reachable when the
 robot's rotation centre can stand on the cell's centre, so it is blocked when that
 centre is nearer than C to an obstacle or to the fence (docs/PLANNING.md).
@@ -44,8 +44,8 @@ def build_grid(field) -> np.ndarray:
     return g
 
 
-def _distance(o, x, y):
-    """Distance from (x, y) (arrays) to obstacle ``o``'s outline (0 inside)."""
+def obstacle_distance(o, x, y):
+    """Distance from (x, y) (numbers or numpy arrays) to obstacle ``o``'s outline (0 inside)."""
     if o.shape == "circle":
         cx, cy = o.center
         return np.maximum(np.hypot(x - cx, y - cy) - o.radius, 0.0)
@@ -64,7 +64,7 @@ def reachable_grid(field, clearance_mm: float) -> np.ndarray:
     X, Y = np.meshgrid(x, y)
     near = np.minimum(np.minimum(X - field.x_min, field.x_max - X), np.minimum(Y - field.y_min, field.y_max - Y))
     for o in field.obstacles:
-        near = np.minimum(near, _distance(o, X, Y))
+        near = np.minimum(near, obstacle_distance(o, X, Y))
     g = np.ones((field.cells_y + 2 * b, field.cells_x + 2 * b), dtype=np.uint8)
     g[b:b + field.cells_y, b:b + field.cells_x] = near < clearance_mm
     return g

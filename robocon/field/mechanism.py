@@ -40,12 +40,12 @@ SECTION = Section("world.mechanism", {
                                  "300 rpm on a 30 mm drum"),
     "stall_n": (60.0, "N", "assumed: the line's tension at which the lift motor stalls", Above(0.0)),
     "load_n": (8.0, "N", "2.1.3: G = G1 + G2 = 6.6 + 1.4 N, the gripper and the butter", at_least(0.0)),
-    "top_mm": (600.0, "mm", "the top switch's carriage height: the jaw at the middle of a block on a central "
-                            "pillar (field.toml: pillars 600 mm high), ours", Above(0.0)),
+    "top_mm": (None, "mm", "the top switch's carriage height; none = the central pillars' height (the field "
+                           "file's): the jaw then at the middle of a block on one, as a team builds to the field"),
     "overtravel_mm": (15.0, "mm", "assumed: the top end stop above the top switch"),
     "switch_mm": (5.0, "mm", "assumed: the travel over which a limit switch stays pressed", Above(0.0)),
-    "jaw_z0_mm": (75.0, "mm", "ours: the jaw's middle above the floor with the carriage down: a floor block's "
-                              "middle (150 mm blocks)"),
+    "jaw_z0_mm": (None, "mm", "the jaw's middle above the floor with the carriage down; none = half the field "
+                              "file's blocks (a floor block's middle)"),
     "jaw_ahead_mm": (250.0, "mm", "assumed: the jaw's middle ahead of the chassis front with the flip at 0 (its "
                                   "150 mm arm, 2.1.3, on a shaft 100 mm back): 50 mm clear of a central pillar "
                                   "(r 200) with the bumper against it"),
@@ -69,8 +69,18 @@ def servo_angle(pulse_ms: float) -> float:
 
 
 class Mechanism:
-    def __init__(self, config: dict | None = None):
+    """``field``: the field the robot was built for (its pillars' height and blocks' size give
+    the settings left at none)."""
+
+    def __init__(self, config: dict | None = None, field=None):
         self.p = p = {**MECHANISM_DEFAULTS, **(config or {})}
+        if p["top_mm"] is None:
+            p["top_mm"] = max(o.height for o in field.obstacles if o.kind == "central_pillar")
+        if p["jaw_z0_mm"] is None:
+            p["jaw_z0_mm"] = min(b.size for b in field.blocks) / 2
+        for key in ("top_mm", "jaw_z0_mm"):
+            if not p[key] > 0:
+                raise ValueError(f"mechanism.{key}: {p[key]!r} must be above 0")
         self.z = 0.0  # carriage height, mm
         self.flip = 0.0  # deg
         self.grip = 0.0  # gripper servo, deg: 0 open .. 90 shut
@@ -83,6 +93,7 @@ class Mechanism:
         #: frame then (what decides a pick-up: docs/MECHANISM.md), for the summary and Table 5.2
         self.last_close = None
         self._switches = self.switches()
+        self._moved = False  # anything the switches depend on moved since changed() last looked
         self._top_stop = p["top_mm"] + p["overtravel_mm"]
 
     # -- inputs ------------------------------------------------------------------
@@ -111,7 +122,7 @@ class Mechanism:
 
     # -- stepping -----------------------------------------------------------------
     def step(self, dt: float, find_block) -> tuple[str, str | None] | None:
-        """Advance dt seconds. ``find_block(ahead_mm, z_mm)``: the free blocks near the jaw as
+        """Advance dt seconds. ``find_block(ahead_mm)``: the free blocks near the jaw as
         (name, along_mm, across_mm, middle_z_mm, size_mm) in the jaw's frame. Returns
         ("take", name), ("stow", name) or ("place", name) when the jaw takes a block, drops it
         into the hopper or puts it down."""
@@ -120,44 +131,49 @@ class Mechanism:
             tension = 2.0 * p["load_n"]
             v = 2.0 * self.duty * p["line_mm_s"] * max(1.0 - tension / p["stall_n"], 0.0)
             self.z = min(self.z + v * dt, self._top_stop) if self.up else max(self.z - v * dt, 0.0)
-        if self.flip_target is not None:
+            self._moved = True
+        if self.flip_target is not None and self.flip != self.flip_target:
             load = p["load_n"] * p["arm_mm"] / 10.0 * abs(cos(radians(self.flip)))  # N cm
             rate = p["servo_deg_s"] * max(1.0 - load / p["servo_stall_ncm"], 0.0)
             self.flip = _toward(self.flip, self.flip_target, rate * dt)
-        event = None
-        if self.grip_target is not None:
-            before = self.jaw_opening()
-            target = self.grip_target
-            if self.held is not None and target > self.grip:  # closing on a held block: the block stops it
-                target = self.grip
-            self.grip = _toward(self.grip, target, p["servo_deg_s"] * dt)
-            after = self.jaw_opening()
-            if self.held is None and after < before:
-                event = self._close_on(before, after, find_block)
-            elif self.held is not None and after > before:
-                # opened: flipped over the robot the block drops into its hopper, else it is put down
-                event, self.held = ("stow" if self.flip >= STOW_DEG else "place", self.held), None
+        target = self.grip_target
+        if target is None or target == self.grip:
+            return None
+        if self.held is not None and target > self.grip:  # closing on a held block: the block stops it
+            return None
+        before = self.jaw_opening()
+        self.grip = _toward(self.grip, target, p["servo_deg_s"] * dt)
+        after = self.jaw_opening()
+        if self.held is None:
+            return self._close_on(before, after, find_block) if after < before else None
+        # opened: flipped over the robot the block drops into its hopper, else it is put down
+        event, self.held, self._moved = ("stow" if self.flip >= STOW_DEG else "place", self.held), None, True
         return event
 
     def _close_on(self, before: float, after: float, find_block):
         """The fingers pass from ``before`` to ``after`` apart: a block between them (pushed to
-        the middle as they close) stops them when they reach its size."""
+        the middle as they close) stops them when they reach its size. The nearest block they
+        passed is recorded in ``last_close``, with what it missed by if it was not taken."""
         p = self.p
         if self.flip > 10.0:  # the jaw is not forward
             return None
-        near = sorted(find_block(p["jaw_ahead_mm"], self.jaw_height()), key=lambda b: abs(b[1]) + abs(b[2]))
+        near = sorted(find_block(p["jaw_ahead_mm"]), key=lambda b: abs(b[1]) + abs(b[2]))
         recorded = False
         for name, along, across, z_mid, size in near:
             if not after <= size < before:
                 continue
+            dz = z_mid - self.jaw_height()
+            missed = ("height" if abs(dz) > p["finger_height_mm"] / 2 else
+                      "along" if abs(along) > p["finger_mm"] / 2 else
+                      "across" if 2.0 * abs(across) > p["jaw_open_mm"] - size else None)
             if not recorded:  # the nearest block the fingers passed
                 recorded = True
                 self.last_close = {"block": name, "along_mm": round(along, 1), "across_mm": round(across, 1),
-                                   "dz_mm": round(z_mid - self.jaw_height(), 1)}
-            if (abs(along) <= p["finger_mm"] / 2 and 2.0 * abs(across) <= p["jaw_open_mm"] - size
-                    and abs(z_mid - self.jaw_height()) <= p["finger_height_mm"] / 2):
+                                   "dz_mm": round(dz, 1), "missed": missed}
+            if missed is None:
                 self.held = name
                 self.grip = GRIP_TRAVEL_DEG * (1.0 - size / p["jaw_open_mm"])
+                self._moved = True
                 return ("take", name)
         return None
 
@@ -170,6 +186,9 @@ class Mechanism:
 
     def changed(self) -> tuple[int, int, int] | None:
         """The switches' levels if they changed since the last call."""
+        if not self._moved:
+            return None
+        self._moved = False
         s = self.switches()
         if s != self._switches:
             self._switches = s

@@ -112,7 +112,7 @@ class World:
         self.gyro = Gyro941(cfg["gyro"], self.dt_ns, seed)
         self.fibre = FibreTriangle(cfg["fibre"], self.painted_field, seed, self.dt_ns)
         self.contact = ContactSwitch(cfg, self.field)
-        self.mechanism = Mechanism(cfg["mechanism"])
+        self.mechanism = Mechanism(cfg["mechanism"], self.field)
         b = self.robot.body
         self.fibre.step(0, 0, b.position.x, b.position.y, b.angle, [])
         self.contact.step(b.position.x, b.position.y, b.angle)
@@ -184,7 +184,7 @@ class World:
         """One of our mechanism's inputs (field/mechanism.py ``set_input``) from t_ns on."""
         self._queue(t_ns, "robot", "mech", (name, value), "mechanism input")
 
-    def _jaw_blocks(self, ahead_mm: float, _z: float):
+    def _jaw_blocks(self, ahead_mm: float):
         """The free blocks near our jaw, in its frame: (name, along, across, middle z, size)."""
         b = self.robot.body
         jx, jy = b.local_to_world((self.config["chassis"]["front_mm"] + ahead_mm, 0.0))

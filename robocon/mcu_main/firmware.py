@@ -93,8 +93,9 @@ class MainFirmware:
             self.motion.free_behind = lambda pose, d: self.planner.FreeBehind(pose, d)
         self.plans = self.plans_failed = 0
         self.ticks = 0  # control periods since the start: the planner's clock for its obstacle marks
-        self.front_mm = rom["chassis"]["front_mm"] if "chassis" in rom else 350.0
-        self.half_width_mm = rom["chassis"]["width_mm"] / 2 if "chassis" in rom else 300.0
+        chassis = rom.get("chassis")  # the task layer's UpdateMap sizes the obstacle from the chassis
+        self.front_mm = chassis["front_mm"] if chassis else None
+        self.half_width_mm = chassis["width_mm"] / 2 if chassis else None
         # the strategy (2.3.3): with tasks in ROM the scheduler drives the route runner
         self.tasks = tasks.TaskScheduler(rom, {k: build[k] for k in tasks.OPTIONS.settings}, self) \
             if rom.get("tasks") else None
@@ -238,8 +239,7 @@ class MainFirmware:
         ok = self.planner.autoRoute((x, y), target, now_s=self.now_s()) if self.planner is not None else 0
         route = []
         if ok:
-            o = self.motion.tracking
-            route = self.planner.RecordPath(o["turn_first_deg"], lambda r: motion.ArcSpeedLimit(r, o))
+            route = self.planner.RecordPath(self.motion.tracking)
             goto = self.motion.rom[self.motion.index]
             if goto.get("back_mm"):  # ErrorProcess: planned, then Backward(500, 500) before RUN_IN_AI
                 route.insert(0, {"kind": "back", "distance_mm": goto["back_mm"], "speed_mm_s": goto["back_mm_s"]})
@@ -263,7 +263,7 @@ class MainFirmware:
     def DoWork(self, action_name: str):
         """One control period of a mechanism action: the ACTION command first, then a STATUS
         query each period until the mechanism board says done or failed (2.3.3)."""
-        action = next(n for n, name in rs485.ACTION_NAMES.items() if name == action_name)
+        action = rs485.ACTION_NUMBERS[action_name]
         if self.work is None or self.work[0] != action:
             self.work = [action, False, 0]  # action, accepted, control periods since
         self.work[2] += 1
@@ -294,7 +294,7 @@ class MainFirmware:
     def StartWork(self, action_name: str):
         """Start a mechanism action without stopping (the robot drives on): its ACTION goes out in
         the next period's bus slot; the next DoWork waits until the board is no longer moving."""
-        self.async_work = [next(n for n, name in rs485.ACTION_NAMES.items() if name == action_name), False]
+        self.async_work = [rs485.ACTION_NUMBERS[action_name], False]
 
     def SendStartedWork(self):
         reply = yield from self.Rs485Transact(rs485.ADDR_MECH, rs485.CMD_ACTION, bytes((self.async_work[0],)))

@@ -48,7 +48,7 @@ the arc ("逐渐增大两轮的差速 ... 减小两轮的差速"), plus the PID'
 
 from math import atan2, cos, degrees, hypot, radians, sin, sqrt
 
-from robocon.angles import wrap180
+from robocon.angles import heading_deg, wrap180
 from robocon.mcu_main.motor_link import SERIAL_PERIOD_S
 from robocon.mcu_main.pid import INT16_MAX, Pid
 from robocon.settings import Above, Section
@@ -217,7 +217,7 @@ class GoStraightLine(_Track):
         super().__init__(v_start_mm_s, v_max_mm_s, v_end_mm_s, accel_mm, decel_mm, "line", options, period_s)
         (self.x0, self.y0), (x1, y1) = startPoint, endPoint
         self.length = hypot(x1 - self.x0, y1 - self.y0)
-        self.beta = degrees(atan2(y1 - self.y0, x1 - self.x0))
+        self.beta = heading_deg(startPoint, endPoint)
 
     def measure(self, x, y, alpha):
         b = radians(self.beta)
@@ -301,7 +301,7 @@ class _FromHere:
         self.seg = None
         self.state = "running"
         self.v_end = 0.0
-        self.e = self.remaining_mm = self.path_error_mm = 1.0  # not 0: "not there yet" before the first step
+        self.e = self.remaining_mm = self.path_error_mm = 0.0  # the segment's, from the first step
 
     def step(self, pose, period_s: float = 0.02) -> tuple[int, int]:
         if self.seg is None:

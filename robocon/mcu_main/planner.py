@@ -29,9 +29,10 @@ The C ran on the LPC2138; ``cycles`` is the estimated cost of the last call, whi
 superloop spends as busy time (docs/PLANNING.md, "Cost").
 """
 
-from math import atan2, cos, degrees, hypot, radians, sin, tan
+from math import cos, hypot, radians, sin, tan
 
-from robocon.angles import wrap180
+from robocon.angles import heading_deg, wrap180
+from robocon.mcu_main.motion import ArcSpeedLimit
 from robocon.settings import Above, Section, at_least
 
 MAX_SEARCH_STEPS = 10000  # 6.3.4
@@ -118,13 +119,13 @@ class AutoRoute:
         x, y, h = pose
         c, s = cos(radians(h)), sin(radians(h))
         here = self.Cell((x, y))
-        d = 0.0
-        while d + step_mm <= distance_mm:
-            cell = self.Cell((x - (d + step_mm) * c, y - (d + step_mm) * s))
+        d = step_mm
+        while d <= distance_mm:
+            cell = self.Cell((x - d * c, y - d * s))
             if cell != here and not self.Free(*cell):
-                break
+                return d - step_mm
             d += step_mm
-        return d if d + step_mm <= distance_mm else distance_mm
+        return distance_mm
 
     def SetObstaclePlaces(self, digits: str):
         """The operator's obstacle places, digits 1..9 (6.4.1), "" for none."""
@@ -299,7 +300,6 @@ class AutoRoute:
     def changeBeginEnd(self):
         """6.3.3 (1): swap the start and the goal."""
         self.begin, self.end = self.end, self.begin
-        self.swapped = not self.swapped
 
     def Plan(self) -> list | None:
         """Search and the three passes from ``begin`` to ``end``: the polyline's cells, None if
@@ -322,19 +322,16 @@ class AutoRoute:
         if not self.initSmallMap(p1, p2, now_s):
             return 0
         forward = self.Plan()
-        kept = (forward, self.searchPath, self.basicPath, self.turnPoints)
+        kept = (self.searchPath, self.basicPath, self.turnPoints)
         self.changeBeginEnd()
         backward = self.Plan()
         self.changeBeginEnd()
         if backward is not None and (forward is None or self.Length(backward) < self.Length(forward)):
-            self.swapped = True
+            self.swapped = True  # the swapped plan won: its cells, read from our start
             forward = backward[::-1]
-            self.polyline = forward
-            self.searchPath, self.basicPath, self.turnPoints = (self.searchPath[::-1], self.basicPath[::-1],
-                                                                self.turnPoints[::-1])
-        else:
-            _, self.searchPath, self.basicPath, self.turnPoints = kept
-            self.polyline = forward
+            kept = (self.searchPath[::-1], self.basicPath[::-1], self.turnPoints[::-1])
+        self.searchPath, self.basicPath, self.turnPoints = kept
+        self.polyline = forward
         if forward is None:
             return 0
         # the path runs from p1 to p2 themselves; an end moved off a blocked cell (initSmallMap)
@@ -346,21 +343,21 @@ class AutoRoute:
         return 1
 
     # -- the route ----------------------------------------------------------------
-    def RecordPath(self, turn_first_deg: float = 20.0, arc_speed=None) -> list[dict]:
-        """6.3.3 (7): the path as route segments (mcu_main/route.py). ``arc_speed(R)``: the
-        fastest an arc of radius R may run (motion.ArcSpeedLimit)."""
+    def RecordPath(self, tracking: dict) -> list[dict]:
+        """6.3.3 (7): the path as route segments (mcu_main/route.py), for the tracking's options
+        (motion.OPTIONS: its turn_first_deg, and the arcs' ArcSpeedLimit)."""
         pts = self.path
         v = self.o["plan_speed_mm_s"]
         if len(pts) < 2:
             return []
         if self.o["path_form"] == "arcs" and len(pts) > 2:
-            return self.ArcsAndLines(pts, v, arc_speed or (lambda r: v))
+            return self.ArcsAndLines(pts, v, lambda r: ArcSpeedLimit(r, tracking))
         route = []
         for i, (a, b) in enumerate(zip(pts, pts[1:])):
             v_end = 0.0
             if i + 2 < len(pts):
-                turn = abs(wrap180(_heading(b, pts[i + 2]) - _heading(a, b)))
-                v_end = min(v, self.o["plan_join_mm_s"]) if turn <= turn_first_deg else 0.0
+                turn = abs(wrap180(heading_deg(b, pts[i + 2]) - heading_deg(a, b)))
+                v_end = min(v, self.o["plan_join_mm_s"]) if turn <= tracking["turn_first_deg"] else 0.0
             route.append(_line(a, b, v, v_end))
         self.cycles += CYCLES_SEGMENT * len(route)
         return route
@@ -375,12 +372,12 @@ class AutoRoute:
         here = pts[0]  # where the route has got to
         for i in range(1, len(pts) - 1):
             a, corner, b = pts[i - 1], pts[i], pts[i + 1]
-            h_in, h_out = _heading(a, corner), _heading(corner, b)
+            h_in, h_out = heading_deg(a, corner), heading_deg(corner, b)
             delta = wrap180(h_out - h_in)
-            t = min(hypot(corner[0] - a[0], corner[1] - a[1]), hypot(b[0] - corner[0], b[1] - corner[1])) / 2
-            radius = t / tan(radians(abs(delta)) / 2) if abs(delta) > 1e-6 else float("inf")
             if abs(delta) <= 1e-6:
                 continue
+            t = min(hypot(corner[0] - a[0], corner[1] - a[1]), hypot(b[0] - corner[0], b[1] - corner[1])) / 2
+            radius = t / tan(radians(abs(delta)) / 2)
             sin_in, cos_in = sin(radians(h_in)), cos(radians(h_in))
             sin_out, cos_out = sin(radians(h_out)), cos(radians(h_out))
             arc_start = (corner[0] - t * cos_in, corner[1] - t * sin_in)
@@ -412,10 +409,6 @@ class AutoRoute:
                 return False
         self.cycles += CYCLES_SIGHT_CELL * n
         return True
-
-
-def _heading(a, b) -> float:
-    return degrees(atan2(b[1] - a[1], b[0] - a[0]))
 
 
 def _line(a, b, v, v_end) -> dict:

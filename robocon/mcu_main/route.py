@@ -36,10 +36,8 @@ wheels' mean mileage moves less than ``stall_mm`` and the heading less than
 "stalled" and ``stall_pose`` the pose (for ErrorProcess, Appendix D).
 """
 
-from math import atan2, degrees
-
 from robocon.mcu_main import motion
-from robocon.angles import wrap180
+from robocon.angles import heading_deg, wrap180
 from robocon.mcu_main.motion import ArcSpeedLimit, Backward, GoArc, GoStraightLine, P2PForward, TurnAngle
 from robocon.settings import Section
 
@@ -60,13 +58,12 @@ OPTIONS = Section("", {
 def _directions(d):
     """(start heading, end heading) of a line or arc dict; None for a turn."""
     if d["kind"] == "line":
-        (x0, y0), (x1, y1) = d["start"], d["end"]
-        h = degrees(atan2(y1 - y0, x1 - x0))
+        h = heading_deg(d["start"], d["end"])
         return h, h
     if d["kind"] == "arc":
         s = 90.0 if d["delta_deg"] > 0 else -90.0
         (cx, cy) = d["centre"]
-        return tuple(degrees(atan2(p[1] - cy, p[0] - cx)) + s for p in (d["start"], d["end"]))
+        return tuple(heading_deg((cx, cy), p) + s for p in (d["start"], d["end"]))
     return None
 
 
@@ -142,8 +139,12 @@ class RouteRunner:
         """Run ``route_dicts`` from now (the task layer's paths, mcu_main/tasks.py)."""
         self.rom = [dict(d) for d in route_dicts]
         self.index, self.segment = -1, None
-        self.state = "running"
         self.stall_pose = None
+        self._resume()
+
+    def _resume(self):
+        """On with the route from the segment after ``index``, the stall watch started afresh."""
+        self.state = "running"
         self._still = (None, None, 0.0)
         self.next_segment()
 
@@ -164,9 +165,7 @@ class RouteRunner:
         """Run ``segments`` (a plan's RecordPath) in the place of the goto being planned."""
         self.rom[self.index:self.index + 1] = [dict(d) for d in segments]
         self.index -= 1
-        self.state = "running"
-        self._still = (None, None, 0.0)
-        self.next_segment()
+        self._resume()
 
     def NoPath(self):
         self.state, self.segment = "no path", None
@@ -179,9 +178,7 @@ class RouteRunner:
         if not ok:
             self.state = "work failed"
             return
-        self.state = "running"
-        self._still = (None, None, 0.0)
-        self.next_segment()
+        self._resume()
 
     def step(self, period_s: float, pose, mileage: float | None = None) -> tuple[int, int]:
         """pose: the FLS (x mm, y mm, heading deg); mileage: the measuring wheels' mean

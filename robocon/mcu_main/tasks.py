@@ -94,8 +94,8 @@ class TaskScheduler:
         self.board = board
         self.blocks = rom["blocks"]
         self.jaw_reach = rom["mechanism"]["jaw_reach_mm"]
-        self.passage_x = rom["grid_map"]["passage_rect"][2] if "grid_map" in rom else 500.0
-        self.rival_zone = tuple(rom["grid_map"]["rival_zone_mm"]) if "grid_map" in rom else (7500.0, 4250.0)
+        self.passage_x = rom["grid_map"]["passage_rect"][2]  # "x > 500" on the thesis's field: out of the passage
+        self.rival_zone = tuple(rom["grid_map"]["rival_zone_mm"])
         self.tasks = [self.AITaskInit(t, i) for i, t in enumerate(rom["tasks"])]
         for a, b in zip(self.tasks, self.tasks[1:]):
             a.pNext, b.pPre = b, a
@@ -106,11 +106,10 @@ class TaskScheduler:
         self.recovering = False  # ErrorProcess's path is running in stage 3
         self.ready = None  # the height the mechanism was last readied for
         self.halted = False
+        self.zone = None  # the task to the rival zone NoTaskLeft made, if any
         self.log = []  # (time s, task, event): the summary's task timeline
         self.pFunArray = [None, self.PathInit, self.ReadyWork, self.RunPath, self.Approach, self.ReachStatus,
                           self.DoWork]
-        if self.pTask is not None:
-            self.log.append((0.0, self.pTask.name, "start"))
 
     # -- tasks ---------------------------------------------------------------------
     def AITaskInit(self, spec: dict, i: int) -> AI_TASK:
@@ -164,6 +163,8 @@ class TaskScheduler:
     def TaskProcess(self):
         """One control period of ``for (i = 1; i < 7; i++)`` (2.3.3): the stages run on until
         one has motion to wait for (at most a task's six and one more)."""
+        if not self.log and self.pTask is not None:
+            self.Log(self.pTask, "start")  # the first period the scheduler runs: the first task's start
         for _ in range(8):
             if self.pTask is None or self.halted or not self.Stage():
                 return
@@ -207,11 +208,7 @@ class TaskScheduler:
             return None
         if state == "done":
             return 1
-        if state == "stalled":
-            t.cError = MOVE_FAIL if fail_code != WORK_FAIL else fail_code
-            t.StopPoint = self.board.fls.pose()[:2]
-        else:
-            t.cError = fail_code
+        t.cError = MOVE_FAIL if state == "stalled" else fail_code  # "no path", "work failed"
         return 0
 
     # -- the six stages ------------------------------------------------------------
@@ -224,7 +221,7 @@ class TaskScheduler:
         """The mechanism readied for the block, on the way: its ACTION goes out and the robot
         drives on (DoWork waits for it to finish)."""
         if t.block and self.ready != t.height:
-            self.board.StartWork(self.ReadyAction(t)["action"])
+            self.board.StartWork("ready pillar" if t.height != "floor" else "ready floor")
             self.ready = t.height
         return 1
 
@@ -234,7 +231,7 @@ class TaskScheduler:
         self.Start(3, [{"kind": "goto", "to": list(t.EndPoint)}])
         r = self.Ended(t, ACHIEVE_FAIL)
         if r == 0 and self.recovering and self.board.motion.state == "no path":
-            if not t.block and t.name == "rival zone":  # "while (1);": nothing left to plan to
+            if t is self.zone:  # "while (1);": nothing left to plan to
                 self.halted = True
                 self.Log(t, "no path: halted")
                 self.board.motion.NoPath()
@@ -252,9 +249,6 @@ class TaskScheduler:
         self.Start(4, [{"kind": "p2p", "to": list(t.GripPoint), "v_max_mm_s": self.o["approach_mm_s"]},
                        {"kind": "turn", "heading_deg": t.approach_deg}])
         return self.Ended(t, ACHIEVE_FAIL)
-
-    def ReadyAction(self, t: AI_TASK) -> dict:
-        return {"kind": "work", "action": "ready pillar" if t.height != "floor" else "ready floor"}
 
     def ReachStatus(self, t: AI_TASK):
         if not t.NeedReachStatus:
@@ -367,7 +361,7 @@ class TaskScheduler:
         be planned: the robot then stands for the rest of the match (``halted``)."""
         zone = AI_TASK(name="rival zone", block="", approach_deg=0.0, EndPoint=self.rival_zone,
                        GripPoint=self.rival_zone, RunningMode=AI_MODE)
-        self.pTask = zone
+        self.pTask = self.zone = zone
         self.Log(zone, "start")
         return self.Recover(zone, self.rival_zone, first_back=first_back)
 

@@ -25,6 +25,7 @@ CMD_ACTION = 0x03  # payload uint8 action number (mechanism board)
 ACT_STOP, ACT_READY_FLOOR, ACT_READY_PILLAR, ACT_GRIP, ACT_STOW, ACT_RELEASE = range(6)
 ACTION_NAMES = {ACT_STOP: "stop", ACT_READY_FLOOR: "ready floor", ACT_READY_PILLAR: "ready pillar",
                 ACT_GRIP: "grip", ACT_STOW: "stow", ACT_RELEASE: "release"}
+ACTION_NUMBERS = {name: n for n, name in ACTION_NAMES.items()}
 MECH_IDLE, MECH_MOVING, MECH_DONE, MECH_FAILED = range(4)
 MECH_STATE_NAMES = {MECH_IDLE: "idle", MECH_MOVING: "moving", MECH_DONE: "done", MECH_FAILED: "failed"}
 

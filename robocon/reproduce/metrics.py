@@ -22,7 +22,7 @@ the tests check them against hand calculations on a synthetic log.
 
 from math import atan2, cos, degrees, hypot, radians, sin, sqrt
 
-from robocon.angles import wrap180
+from robocon.angles import heading_deg, wrap180
 from robocon.sim.worldlog import ESTIMATOR_BOARD, WorldLogReader
 from robocon.units import S
 
@@ -115,9 +115,6 @@ def offsets(point, line_point, heading_deg: float) -> tuple[float, float]:
     return -sin(h) * dx + cos(h) * dy, cos(h) * dx + sin(h) * dy
 
 
-def heading_of(a, b) -> float:
-    """The heading (deg) of travel from point a to point b."""
-    return degrees(atan2(b[1] - a[1], b[0] - a[0]))
 
 
 # -- Table 5.1 ---------------------------------------------------------------------------
@@ -230,13 +227,6 @@ def sd(values) -> float | None:
     return sqrt(sum((v - m) ** 2 for v in values) / (len(values) - 1))
 
 
-#: the jaw's tolerances (world.mechanism defaults, docs/MECHANISM.md): what a missed pick-up missed by
-def _jaw_limits() -> dict:
-    from robocon.field.mechanism import MECHANISM_DEFAULTS as m
-
-    return {"along": m["finger_mm"] / 2, "across": (m["jaw_open_mm"] - 150.0) / 2, "dz": m["finger_height_mm"] / 2}
-
-
 def _task_events(summary) -> list[str]:
     tasks = (summary.get("boards", {}).get("main", {}) or {}).get("tasks") or {}
     return [event for _t, _name, event in tasks.get("log", [])]
@@ -251,12 +241,12 @@ def _why_not(summary, events) -> str:
     close = (summary.get("mechanism") or {}).get("last_close")
     if close is None:
         return "not there in time"
-    lim = _jaw_limits()
-    if abs(close["dz_mm"]) > lim["dz"]:
+    missed = close.get("missed")  # the mechanism's own reading of its last close (field/mechanism.py)
+    if missed == "height":
         return "jaw at the wrong height"
-    if abs(close["along_mm"]) > lim["along"]:
+    if missed == "along":
         return "stopped short of the block" if close["along_mm"] > 0 else "stopped past the block"
-    if abs(close["across_mm"]) > lim["across"]:
+    if missed == "across":
         return "stopped beside the block"
     return "other"
 
@@ -305,7 +295,7 @@ def score(rom, summary) -> dict:
 MEASURES = {
     "end_error": lambda pairs, rom, summary: end_error(pairs),
     "crossings": lambda pairs, rom, summary: {"crossings": crossings(pairs, rom["lines"], rom["route"]),
-                                              "heading_deg": heading_of(*_first_line(rom["route"]))},
+                                              "heading_deg": heading_deg(*_first_line(rom["route"]))},
     "path_distance": lambda pairs, rom, summary: path_distance(pairs, rom["route"]),
     "heading_drift": lambda pairs, rom, summary: heading_drift(pairs),
     "pickup": lambda pairs, rom, summary: pickup(rom, summary),

@@ -26,7 +26,8 @@ import cv2
 import numpy as np
 
 from robocon.reproduce import experiments as exps
-from robocon.reproduce.metrics import heading_of, mean, offsets, sd
+from robocon.angles import heading_deg
+from robocon.reproduce.metrics import mean, offsets, sd
 
 
 def _ok(results, group: str) -> list[dict]:
@@ -61,7 +62,7 @@ def _side(line, points, heading) -> dict:
 def _crossings(exp, results) -> list[dict]:
     (group,) = exp.groups
     table = exps.thesis()[exp.name]["rows"]
-    thesis_heading = heading_of(table[0]["line"], table[-1]["line"])
+    thesis_heading = heading_deg(table[0]["line"], table[-1]["line"])
     ours = [r for r in results if r["group"] == group.key]
     by_line: dict = {}
     for n, r in enumerate(ours):

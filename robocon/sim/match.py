@@ -301,7 +301,10 @@ class Match:
         self.links = [make_link(spec, faults, cfg.seed) for spec in self.wiring["links"]]
         field_ = self.world.field
         mark = self.settings.world["start"] or field_.robots["robot"]  # the team puts the robot on its start mark
-        self.rom = rom_mod.build(self.wiring, field_, self.scenario, mark, self.settings)
+        try:
+            self.rom = rom_mod.build(self.wiring, field_, self.scenario, mark, self.settings)
+        except rom_mod.ScenarioError as exc:  # a task of a block this field does not have
+            raise ConfigError(str(exc)) from None
         self.traced = {}  # board -> the names of its trace() values
         if trace_ns > 0:
             for name, spec in sorted(self.wiring["boards"].items()):

@@ -69,17 +69,9 @@ def load_scenario(name: str | None) -> dict:
     if not isinstance(route, list) or not all(isinstance(seg, dict) and "kind" in seg for seg in route):
         raise ScenarioError(f"--scenario: {path}: route must be an array of tables with a kind")
     tasks = data.get("tasks", [])
-    blocks = {b.name for b in load_field_once().blocks}
-    def task_ok(t) -> bool:
-        if not isinstance(t, dict):
-            return False
-        if "to" in t:
-            return isinstance(t["to"], list) and len(t["to"]) == 2 and all(isinstance(v, (int, float)) for v in t["to"])
-        return t.get("block") in blocks and isinstance(t.get("approach_deg"), (int, float))
-
-    if not isinstance(tasks, list) or not all(task_ok(t) for t in tasks):
-        raise ScenarioError(f"--scenario: {path}: tasks must be tables with a block of the field "
-                            f"({', '.join(sorted(blocks))}) and an approach_deg, or a point to = [x, y]")
+    if not isinstance(tasks, list) or not all(_task_ok(t) for t in tasks):
+        raise ScenarioError(f"--scenario: {path}: tasks must be tables with a block and an approach_deg, "
+                            "or a point to = [x, y]")
     settings = data.get("settings", {})
     if not isinstance(settings, dict):
         raise ScenarioError(f"--scenario: {path}: [settings] must be a table of NAME = VALUE")
@@ -87,10 +79,26 @@ def load_scenario(name: str | None) -> dict:
             "settings": settings}
 
 
-def load_field_once():
-    from robocon.field.layout import load_field
+def _number(v) -> bool:
+    return isinstance(v, (int, float)) and not isinstance(v, bool)
 
-    return load_field()
+
+def _task_ok(t) -> bool:
+    """A task's shape (its block is checked against the run's field when the ROM is built)."""
+    if not isinstance(t, dict):
+        return False
+    if "to" in t:
+        return isinstance(t["to"], list) and len(t["to"]) == 2 and all(_number(v) for v in t["to"])
+    return isinstance(t.get("block"), str) and _number(t.get("approach_deg"))
+
+
+def check_tasks(field, scenario: dict) -> None:
+    """Every task's block is one of the run's field (ScenarioError naming them otherwise)."""
+    blocks = {b.name for b in field.blocks}
+    for t in scenario.get("tasks", []):
+        if "block" in t and t["block"] not in blocks:
+            raise ScenarioError(f"--scenario {scenario['name']}: task block {t['block']!r} is not a block of the "
+                                f"field ({', '.join(sorted(blocks))})")
 
 
 def run_settings(wiring: dict, scenario: dict, overrides: dict):
@@ -104,6 +112,7 @@ def run_settings(wiring: dict, scenario: dict, overrides: dict):
 
 def parts(field, scenario: dict, start_pose, resolved) -> dict:
     """Every part a ROM may hold, by name (a firmware names those it takes in ``ROM_PARTS``)."""
+    check_tasks(field, scenario)
     fibre = resolved.world["fibre"]
     return {
         "start_pose": [float(v) for v in start_pose],  # where the team puts the robot

@@ -192,3 +192,14 @@ def test_timer1_an_ocr1x_read_leaves_temp_alone():
     _ = (r.OCR1BL, r.OCR1BH)
     r.ICR1L = 39999 & 0xFF
     assert (r.ICR1L, r.ICR1H) == (39999 & 0xFF, 39999 >> 8)
+
+
+def test_timer1_s_counter_is_not_there_to_read():
+    """The model has no TCNT1: a firmware reading or writing it is told, not given a 0."""
+    import pytest
+
+    chip = Atmega128("mech")
+    with pytest.raises(NotImplementedError, match="TCNT1L"):
+        _ = chip.regs.TCNT1L
+    with pytest.raises(NotImplementedError, match="TCNT1H"):
+        chip.regs.TCNT1H = 0

@@ -2,7 +2,10 @@
 
 import pytest
 
+from robocon.field.layout import load_field
 from robocon.field.mechanism import MECHANISM_DEFAULTS, Mechanism
+
+FIELD = load_field()  # its central pillars (600 mm) and blocks (150 mm) size the lift and the jaw
 
 SERVO_PERIOD_NS = 20_000_000
 
@@ -14,7 +17,7 @@ def pulse(ms: float):
 def run(m, seconds, blocks=()):
     events = []
     for _ in range(round(seconds / 0.001)):
-        e = m.step(0.001, lambda ahead, z: list(blocks))
+        e = m.step(0.001, lambda ahead: list(blocks))
         if e:
             events.append(e)
     return events
@@ -23,25 +26,25 @@ def run(m, seconds, blocks=()):
 def test_the_two_stage_lift_runs_at_twice_the_line_speed_less_the_load():
     """Full duty: the line at 470 x (1 - 2 x 8 / 60) = 344.7 mm/s, the carriage twice it,
     689.3 mm/s: the top switch (595 mm, 5 mm below the top) after 0.863 s."""
-    m = Mechanism()
+    m = Mechanism(field=FIELD)
     assert m.switches() == (0, 1, 1)  # down: the bottom switch pressed
     m.set_input("LIFT_DIR", 1)
     m.set_input("LIFT", (1.0, SERVO_PERIOD_NS))
     run(m, 0.5)
     assert m.z == pytest.approx(0.5 * 689.33, abs=0.5)
     t = 0.5
-    while m.switches()[1]:
+    while m.switches()[1] and t < 2.0:  # bounded: a lift that never gets there fails below
         run(m, 0.001)
         t += 0.001
     assert t == pytest.approx(595 / 689.33, abs=0.002)
     run(m, 1.0)
-    assert m.z == MECHANISM_DEFAULTS["top_mm"] + MECHANISM_DEFAULTS["overtravel_mm"]  # the end stop
+    assert m.z == 600.0 + MECHANISM_DEFAULTS["overtravel_mm"]  # the end stop over the pillars' 600 mm
 
 
 def test_the_flip_is_slowest_with_the_arm_level():
     """G L = 8 N x 15 cm = 120 N cm against the servo's 180 (2.1.3): at 0 deg (the arm level) the
     servo turns at 300 x (1 - 120/180) = 100 deg/s; at 90 deg (the arm upright) at 300."""
-    m = Mechanism()
+    m = Mechanism(field=FIELD)
     m.set_input("FLIP", pulse(2.0))
     run(m, 0.01)
     assert m.flip == pytest.approx(1.0, abs=0.01)
@@ -50,15 +53,18 @@ def test_the_flip_is_slowest_with_the_arm_level():
     assert m.flip == pytest.approx(93.0, abs=0.06)  # cos(93) is 0.05: the load just starts
 
 
-@pytest.mark.parametrize("across, along, taken", [(0.0, 0.0, True), (50.0, 0.0, True), (51.0, 0.0, False),
-                                                  (0.0, 60.0, True), (0.0, 61.0, False)])
-def test_the_jaw_takes_a_block_between_its_fingers_only(across, along, taken):
-    """Open 250 mm for a 150 mm block: 50 mm either side; the fingers 120 mm long: 60 either way."""
-    m = Mechanism()
-    block = ("b", along, across, MECHANISM_DEFAULTS["jaw_z0_mm"], 150.0)
+@pytest.mark.parametrize("across, along, missed", [(0.0, 0.0, None), (50.0, 0.0, None), (51.0, 0.0, "across"),
+                                                   (0.0, 60.0, None), (0.0, 61.0, "along")])
+def test_the_jaw_takes_a_block_between_its_fingers_only(across, along, missed):
+    """Open 250 mm for a 150 mm block: 50 mm either side; the fingers 120 mm long: 60 either way.
+    The jaw's middle with the carriage down is a floor block's middle, 75 mm."""
+    m = Mechanism(field=FIELD)
+    block = ("b", along, across, 75.0, 150.0)
     m.set_input("GRIP", pulse(1.5))
     events = run(m, 0.5, [block])
+    taken = missed is None
     assert (events == [("take", "b")]) is taken
+    assert m.last_close["missed"] == missed
     assert m.switches()[2] == (0 if taken else 1)
     if taken:
         assert m.jaw_opening() == pytest.approx(150.0)  # the block stops the fingers
@@ -67,6 +73,7 @@ def test_the_jaw_takes_a_block_between_its_fingers_only(across, along, taken):
 
 
 def test_a_block_out_of_the_jaws_height_is_not_taken():
-    m = Mechanism()
+    m = Mechanism(field=FIELD)
     m.set_input("GRIP", pulse(1.5))
     assert run(m, 0.5, [("b", 0.0, 0.0, 675.0, 150.0)]) == []  # on a pillar, the carriage down
+    assert m.last_close["missed"] == "height"

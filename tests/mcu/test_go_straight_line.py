@@ -203,3 +203,52 @@ def test_a_start_10_degrees_off_the_line_swings_out_less_than_k_theta_and_conver
     assert 0 < swing < K * 10 * abs(off_deg)
     assert max(abs(e) for along, e in errors if along > 1000) < K * 10 * abs(off_deg)
     assert hypot(bot.x - end[0], bot.y - end[1]) < hypot(300 * exp(-3000 / LOOK_AHEAD_MM), STOP_WITHIN_MM)
+
+
+def test_backward_steers_back_onto_its_line_as_a_robot_turned_round():
+    """Backward(2000, 500) from (0, 0) facing +y backs along x = 0 towards -y. Knocked 50 mm to
+    +x after its first step, it comes back: the virtual robot facing -y sees the line 50 mm to
+    its right and GoStraightLine's decay d(s) = d0 exp(-s / 1719) holds, here backing (1.5 m:
+    50 exp(-1500 / 1719) = 20.9 mm). With its wheels not swapped and negated it would diverge."""
+    from robocon.mcu_main.motion import Backward
+
+    seg = Backward(2000.0, 500.0)
+    bot = Unicycle(0.0, 0.0, 90.0)
+    bot.run(*seg.step(bot.pose()))
+    bot.x += 50.0
+    start_y = bot.y
+    for _ in range(400):  # 8 s: 1.5 m at 500 mm/s takes 3
+        if start_y - bot.y >= 1500.0:
+            break
+        left, right = seg.step(bot.pose())
+        assert left < 0 and right < 0  # backing all the way
+        bot.run(left, right)
+    assert start_y - bot.y >= 1500.0
+    assert bot.x == pytest.approx(50.0 * exp(-1500.0 / LOOK_AHEAD_MM), abs=8.0)
+    assert abs(bot.h - 90.0) < 3.0  # never turned round
+
+
+def test_backward_goes_no_further_than_its_limit_allows():
+    from robocon.mcu_main.motion import Backward
+
+    seg = Backward(1000.0, 500.0, limit=lambda pose, d: 300.0)
+    bot = Unicycle(0.0, 0.0, 0.0)
+    for _ in range(500):
+        left, right = seg.step(bot.pose())
+        if seg.state == "done":
+            break
+        bot.run(left, right)
+    assert bot.x == pytest.approx(-300.0, abs=STOP_WITHIN_MM)
+
+
+def test_p2p_forward_runs_from_where_the_robot_is():
+    from robocon.mcu_main.motion import P2PForward
+
+    seg = P2PForward(800.0, (2000.0, 1000.0))
+    bot = Unicycle(1000.0, 0.0, 45.0)
+    for _ in range(500):
+        left, right = seg.step(bot.pose())
+        if seg.state == "done":
+            break
+        bot.run(left, right)
+    assert hypot(bot.x - 2000.0, bot.y - 1000.0) < STOP_WITHIN_MM

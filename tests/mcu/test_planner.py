@@ -8,13 +8,15 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from robocon.field.grid import _distance
+from robocon.field.grid import obstacle_distance
 from robocon.field.layout import load_field
+from robocon.mcu_main.motion import OPTIONS as MOTION_OPTIONS
 from robocon.mcu_main.planner import DOWN, LEFT, MAX_SEARCH_STEPS, OPTIONS, RIGHT, UP, AutoRoute
 from robocon.mcu_main.route import _directions
 from robocon.sim.rom import grid_map
 
 CELL = 250.0
+TRACKING = MOTION_OPTIONS.defaults  # turn_first_deg 20, the arcs' lateral limit
 
 
 def small(rows: list[str], **options) -> AutoRoute:
@@ -165,7 +167,7 @@ def test_the_arcs_are_tangent_to_both_segments_at_the_radius_the_shorter_half_gi
     corner = (a[0] + l_in, a[1])
     b = (corner[0] + l_out * cos(radians(delta)), corner[1] + l_out * sin(radians(delta)))
     p.path = [a, corner, b]
-    route = p.RecordPath(turn_first_deg=20.0)
+    route = p.RecordPath(TRACKING)
     kinds = [seg["kind"] for seg in route]
     t = min(l_in, l_out) / 2
     arc = route[kinds.index("arc")]
@@ -184,7 +186,7 @@ def test_the_arcs_are_tangent_to_both_segments_at_the_radius_the_shorter_half_gi
 def test_an_arc_too_tight_or_over_a_blocked_cell_is_a_corner_instead():
     p = small(["#" * 12] + ["#" + "." * 10 + "#"] * 10 + ["#" * 12], path_form="arcs", plan_arc_min_mm=200.0)
     p.path = [(500.0, 500.0), (2000.0, 500.0), (500.0, 700.0)]  # a hairpin: R tiny
-    assert [seg["kind"] for seg in p.RecordPath()] == ["line", "line"]
+    assert [seg["kind"] for seg in p.RecordPath(TRACKING)] == ["line", "line"]
 
 
 @pytest.fixture(scope="module")
@@ -196,7 +198,7 @@ def field_planner():
 def clearance(f, x, y) -> float:
     d = min(x - f.x_min, f.x_max - x, y - f.y_min, f.y_max - y)
     for o in f.obstacles:
-        d = min(d, float(_distance(o, np.array(x), np.array(y))))
+        d = min(d, float(obstacle_distance(o, np.array(x), np.array(y))))
     return d
 
 
@@ -257,3 +259,13 @@ def test_an_obstacle_met_blocks_its_cells_until_it_expires(field_planner):
     assert len(p.path) > 2  # round it
     assert p.autoRoute((5625.0, -3000.0), (5625.0, -1000.0), now_s=5.0 + p.o["obstacle_mark_s"] + 0.1) == 1
     assert p.path == [(5625.0, -3000.0), (5625.0, -1000.0)]
+
+
+def test_free_behind_stops_short_of_the_first_blocked_cell_behind():
+    """Facing +x at (625, 375), in cell (3, 2), on a map whose column h = 1 (x < 250) is blocked:
+    backing in 25 mm steps the centre is still in (2, 2) at x = 250 (d = 375) and in (1, 2) at
+    x = 225 (d = 400): it may back 375 mm."""
+    p = small(["#####", "##..#", "##..#", "#####"])
+    p.initSmallMap(centre(2, 1), centre(3, 1))
+    assert p.FreeBehind((625.0, 375.0, 0.0), 1000.0) == 375.0
+    assert p.FreeBehind((625.0, 375.0, 0.0), 200.0) == 200.0  # nothing blocked within it

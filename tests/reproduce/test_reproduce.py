@@ -79,11 +79,15 @@ def test_a_pick_up_s_cause_comes_from_the_task_log_and_the_jaw():
     base = {"referee": {"timeline": []}, "boards": {"main": {"tasks": {"log": []}}}}
     taken = {**base, "referee": {"timeline": [{"event": "take", "robot": "robot", "block": "butter"}]}}
     assert pickup(rom, taken)["success"] and pickup(rom, taken)["cause"] is None
-    short = {**base, "mechanism": {"last_close": {"block": "butter", "along_mm": 75.0, "across_mm": 0.0, "dz_mm": 0.0}}}
-    assert pickup(rom, short)["cause"] == "stopped short of the block"  # 75 > the fingers' 60
+    short = {**base, "mechanism": {"last_close": {"block": "butter", "along_mm": 75.0, "across_mm": 0.0, "dz_mm": 0.0,
+                                                   "missed": "along"}}}
+    assert pickup(rom, short)["cause"] == "stopped short of the block"  # ahead of the jaw: short of it
+    past = {**base, "mechanism": {"last_close": {"block": "butter", "along_mm": -75.0, "across_mm": 0.0,
+                                                 "dz_mm": 0.0, "missed": "along"}}}
+    assert pickup(rom, past)["cause"] == "stopped past the block"
     beside = {**base, "mechanism": {"last_close": {"block": "butter", "along_mm": 0.0, "across_mm": -55.0,
-                                                   "dz_mm": 0.0}}}
-    assert pickup(rom, beside)["cause"] == "stopped beside the block"  # 55 > (250 - 150) / 2
+                                                   "dz_mm": 0.0, "missed": "across"}}}
+    assert pickup(rom, beside)["cause"] == "stopped beside the block"
     stalled = {**base, "boards": {"main": {"tasks": {"log": [[9.0, "butter", "stage 3 failed: MOVE_FAIL"]]}}}}
     assert pickup(rom, stalled)["cause"] == "stalled on the way"
     assert pickup(rom, base)["cause"] == "not there in time"

@@ -146,6 +146,20 @@ def test_scenarios_and_their_errors():
         rom_mod.load_scenario("nope")
 
 
+def test_a_task_is_checked_for_its_shape_then_for_its_block_against_the_run_s_field(tmp_path):
+    from robocon.field.layout import load_field
+
+    bad = tmp_path / "bad.toml"
+    bad.write_text('[[tasks]]\nblock = "butter"\napproach_deg = "north"\n')
+    with pytest.raises(rom_mod.ScenarioError, match="approach_deg"):
+        rom_mod.load_scenario(str(bad))
+    bad.write_text('[[tasks]]\nblock = "no_such"\napproach_deg = 90.0\n')
+    scenario = rom_mod.load_scenario(str(bad))  # its shape is right
+    with pytest.raises(rom_mod.ScenarioError, match="'no_such' is not a block of the field"):
+        rom_mod.check_tasks(load_field(), scenario)
+    rom_mod.check_tasks(load_field(), rom_mod.load_scenario("match"))  # the package's strategy: every block there
+
+
 def test_a_setting_value_is_parsed_as_toml_or_a_bare_word():
     assert settings.parse_assignment("main.localisation=single") == ("main.localisation", "single")
     assert settings.parse_assignment("world.encoders.diameter_error=[0.01, -0.01]")[1] == [0.01, -0.01]

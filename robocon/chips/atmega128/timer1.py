@@ -19,7 +19,7 @@ drives its pin only when the pin's DDRB bit makes it an output (PB5, PB6, PB7: "
 ... must be set to enable the output driver"), the mode is 14, the clock runs and COM1x is
 2 or 3; otherwise its duty is 0. Not modelled: the other WGM modes (an output in one reads
 duty 0), input capture, the interrupts (TIMSK's Timer1 bits are Timer0's register's) and
-TCNT1 itself (reads 0).
+TCNT1 itself: touching it raises NotImplementedError rather than read a counter that does not count.
 """
 
 from robocon.units import S
@@ -96,7 +96,7 @@ class Timer1:
 
     def _w16(self, setter):
         """The low byte's write: the 16-bit value is TEMP (the high byte written before) and it."""
-        return lambda v: setter((self.temp << 8 | v & 0xFF) & 0xFFFF)
+        return lambda v: setter(self.temp << 8 | v & 0xFF)
 
     def _w_temp(self, v) -> None:
         self.temp = v & 0xFF
@@ -131,8 +131,8 @@ class Timer1:
         table = {
             "TCCR1A": (lambda: self.tccr1a, self._w_tccr1a),
             "TCCR1B": (lambda: self.tccr1b, self._w_tccr1b),
-            "TCNT1H": (lambda: self.temp, self._w_temp),
-            "TCNT1L": (self._r16_low(lambda: 0), lambda v: None),
+            "TCNT1H": (_not_modelled("TCNT1H"), _not_modelled("TCNT1H")),
+            "TCNT1L": (_not_modelled("TCNT1L"), _not_modelled("TCNT1L")),
             "ICR1H": (lambda: self.temp, self._w_temp),
             "ICR1L": (self._r16_low(lambda: self.icr), self._w16(self._w_icr)),
         }
@@ -142,3 +142,10 @@ class Timer1:
             table[f"OCR1{channel}L"] = (lambda c=channel: self.pending.get(c, self.ocr[c]) & 0xFF,
                                         self._w16(lambda v, c=channel: self._w_ocr(c, v)))
         return table
+
+
+def _not_modelled(name: str):
+    def access(*_value):
+        raise NotImplementedError(f"ATmega128 {name}: Timer1's counter is not modelled (chips/atmega128/timer1.py)")
+
+    return access
