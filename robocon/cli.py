@@ -110,6 +110,13 @@ def _add_match(sub):
                         "(along x) VV (along y) of the grid map, up to four of its numbered places (0 none) and "
                         "an action (0 none, 1 take from the floor, 2 from a pillar, 3 put down); the robot plans "
                         "there point to point (docs/TASKS.md), e.g. --retry 60:0812,1379,1")
+    p.add_argument("--attach", action="append", default=[], metavar="NODE=PORT",
+                   help="put what is on a serial port in a simulated board's place: the vision laptop "
+                        "(vision=PORT; a board on UART links alone: RS-485 and SPI nodes are out of scope); PORT "
+                        "is pty (a new pseudo-terminal, its path printed; the match waits for a program to open "
+                        "it), a device such as /dev/ttyUSB0 or a pyserial URL (socket://HOST:PORT, rfc2217://, "
+                        "loop://). The match then runs paced to the wall clock; the program gets no camera "
+                        "frames (`robocon vision` renders them); the capture replays without it (docs/CAPTURE.md)")
     p.set_defaults(func=_cmd_match)
 
 
@@ -117,7 +124,13 @@ def _cmd_match(args) -> int:
     from robocon.sim.match import SUMMARY_NAME, MatchConfig, run_match, whole_match_s
     from robocon.sim.progress import ProgressBar
 
+    from robocon.sim.attach import AttachError, parse_attach
+
     settings = _assignments(args.settings)
+    try:
+        attached = parse_attach(args.attach)
+    except AttachError as exc:
+        raise BadInput(str(exc)) from None
     if args.retry:
         from robocon.field.layout import load_field
         from robocon.field.operator import RetryError, parse_retry
@@ -144,6 +157,7 @@ def _cmd_match(args) -> int:
         scenario=args.scenario,
         watchdog_s=args.watchdog,
         video=args.video,
+        attach=attached,
     )
     if args.duration is None:
         cfg.duration_s = whole_match_s(cfg)
@@ -154,9 +168,12 @@ def _cmd_match(args) -> int:
     est = summary["final_pose_estimated"]
     score = summary["referee"]["score"]
     files = ", ".join(str(Path(args.out) / name) for name in [*summary["outputs"].values(), SUMMARY_NAME])
+    paced = ""
+    if "pacing" in summary:
+        paced = f", paced to the wall clock (at worst {summary['pacing']['worst_lag_s']:g} s behind it)"
     print(
         f"match done: {summary['duration_s']:g} s virtual in {summary['wall_s']:g} s wall "
-        f"({summary['realtime_factor']}x real time); final pose true {pose}, estimated {est}; "
+        f"({summary['realtime_factor']}x real time{paced}); final pose true {pose}, estimated {est}; "
         f"score own {score['own']} : {score['rival']} rival; wrote {files}"
     )
     return EXIT_OK
@@ -585,14 +602,26 @@ def _add_reproduce(sub):
                  "each run a whole match in process keeping its capture in DIR/NAME/runs/<row>/<run>/; write "
                  "DIR/NAME.json, DIR/NAME.md (thesis and ours side by side, mean and spread) and DIR/NAME.png. "
                  "Run i of every row has a seed derived from --seed and i alone, whatever --workers is. "
+                 "With --ray the runs are Ray tasks instead (a local Ray or a cluster), with the same seeds, "
+                 "the same table byte for byte and every run's files gathered into DIR. "
                  "docs/FIDELITY.md says what each experiment does and how to read it.",
                  "examples:\n  robocon reproduce --list\n  robocon reproduce gyro-drift --runs 3 --seed 1\n"
-                 "  robocon reproduce table-4.4 --runs 5 --workers 2 --out out/reproduce")
+                 "  robocon reproduce table-4.4 --runs 5 --workers 2 --out out/reproduce\n"
+                 "  robocon reproduce table-4.4 --runs 5 --ray local          # pip install 'robocon[cluster]'\n"
+                 "  robocon reproduce table-4.4 --runs 20 --ray ray://head:10001")
     p.add_argument("name", nargs="?", metavar="NAME", help="the experiment (--list names them)")
     p.add_argument("--list", action="store_true", help="name the experiments and what each reproduces")
     p.add_argument("--runs", type=int, help="runs a row (default: the thesis's count, or the experiment's)")
     p.add_argument("--seed", type=int, default=0, help="the seed every run's seed is derived from (default 0)")
-    p.add_argument("--workers", type=int, help="processes running at once (default: the machine's cores)")
+    p.add_argument("--workers", type=int,
+                   help="processes running at once (default: the machine's cores); with --ray local the local "
+                        "Ray's CPUs (the same default), with --ray ADDRESS the most runs in flight on the cluster "
+                        "(default: the cluster's CPUs)")
+    p.add_argument("--ray", metavar="ADDRESS",
+                   help="run the runs as Ray tasks (pip install 'robocon[cluster]'): `local` starts a Ray here "
+                        "and stops it after; an ADDRESS (auto, HOST:PORT of a cluster this machine is a node of, "
+                        "ray://HOST:10001 with ray[client]) joins a running cluster and leaves it running; every "
+                        "node needs this robocon installed (docs/PERFORMANCE.md, \"Campaigns on Ray\")")
     p.add_argument("--out", default=DEFAULT_OUT, help=f"output folder (default ./{DEFAULT_OUT}/)")
     p.add_argument("--set", action="append", default=[], metavar="NAME=VALUE", dest="settings",
                    help="a setting for every run (repeatable; not one the experiment varies by row)")
@@ -619,7 +648,7 @@ def _cmd_reproduce(args) -> int:
     try:
         table = reproduce(args.name, runs=args.runs, seed=args.seed, workers=args.workers, out=args.out,
                           sets=_assignments(args.settings), duration_scale=args.duration_scale,
-                          progress=not args.no_progress)
+                          progress=not args.no_progress, ray=args.ray)
     except PlanError as exc:
         raise BadInput(str(exc)) from None
     if "frames" in table:  # the laptop's timing tables

@@ -11,6 +11,9 @@ then that many (x int16 mm, y int16 mm) obstacles' near-edge middles in the robo
 frame, nearest first: at most MAX_OBSTACLES (the length byte's limit).
 """
 
+#: the line both ends set (3.6.3's serial link; the laptop's OpenAdrPort, the main board's UART0): 8N1
+BAUD = 115_200
+
 START = 0xFF
 TYPE_RESULT = 0x01
 TYPE_NAMES = {TYPE_RESULT: "RESULT"}

@@ -32,6 +32,7 @@ from robocon.bus.capture import CaptureWriter
 from robocon.bus.faults import check_fault_kinds, check_fault_links, parse_fault_specs
 from robocon.bus.link import make_link
 from robocon.settings import SettingError
+from robocon.sim import attach
 from robocon.sim import rom as rom_mod
 from robocon.sim import wiring as wiring_mod
 from robocon.sim import worldlog
@@ -84,6 +85,7 @@ class MatchConfig:
     scenario: str | None = None  # a package scenario's name or a .toml path (sim/rom.py); None: the default
     watchdog_s: float = DEFAULT_WATCHDOG_S
     video: bool = False
+    attach: dict = field(default_factory=dict)  # board -> the serial port that stands for it (sim/attach.py)
 
     def check(self) -> None:
         # types first: a replay builds the configuration from a capture's header, which may be damaged
@@ -97,6 +99,7 @@ class MatchConfig:
             ("--set", self.settings, dict, "a table of settings"),
             ("--scenario", self.scenario, (str, type(None)), "a scenario name or file"),
             ("--wiring", self.wiring, (str, Path, dict, type(None)), "a file name or a wiring"),
+            ("--attach", self.attach, dict, "a table of node = port"),
         ):
             if not wiring_mod.of_kind(value, kinds):
                 raise ConfigError(f"{name}: expected {what}, got {value!r}")
@@ -104,6 +107,8 @@ class MatchConfig:
             raise ConfigError(f"--fault: {self.faults!r} is not a list of fault specs")
         if self.seed < 0:  # seeds numpy generators, which take non-negative integers only
             raise ConfigError(f"--seed: {self.seed} is negative")
+        if not all(isinstance(k, str) and isinstance(v, str) for k, v in self.attach.items()):
+            raise ConfigError(f"--attach: {self.attach!r} is not a table of node = port")
         if not all(isinstance(k, str) for k in self.settings):
             raise ConfigError(f"--set: {self.settings!r} is not a table of setting names")
         if self.mode not in MODES:
@@ -128,7 +133,8 @@ class MatchConfig:
         """The part of the configuration that decides what the match computes.
 
         Mode, output folder, watchdog and video are left out: they must not change a
-        single byte of the capture.
+        single byte of the capture. So is ``attach``: what an attached node sent is in the
+        capture itself, and the header's ``attached`` names the node (sim/attach.py).
         """
         return {
             "seed": self.seed,
@@ -268,7 +274,7 @@ class Match:
     """
 
     def __init__(self, cfg: MatchConfig, capture_path: Path | None, sink=None, trace_ns: int = 0,
-                 prepare=None):
+                 prepare=None, notice=None, playback: dict | None = None):
         cfg.check()
         self.cfg = cfg
         self.trace_ns = trace_ns
@@ -298,6 +304,14 @@ class Match:
         except (KeyError, TypeError, ValueError) as exc:  # a value the world model refuses
             raise ConfigError(f"--set: {exc.args[0]}") from None
         self.quantum = cfg.quantum_us * US
+        # nodes on a serial port (--attach) and, in a replay of such a match, the recorded stand-ins for them
+        self.playback = dict(playback or {})
+        self.notice = notice
+        for name in cfg.attach:
+            try:
+                attach.attachable(self.wiring, name)
+            except attach.AttachError as exc:
+                raise ConfigError(str(exc)) from None
         self.links = [make_link(spec, faults, cfg.seed) for spec in self.wiring["links"]]
         field_ = self.world.field
         mark = self.settings.world["start"] or field_.robots["robot"]  # the team puts the robot on its start mark
@@ -324,7 +338,17 @@ class Match:
             "rom": self.rom,
             "rom_fingerprint": {b: rom_mod.fingerprint(r) for b, r in self.rom.items()},
         }
+        if cfg.attach:
+            header["attached"] = dict(cfg.attach)
         self.header = header
+        self.attached = {}  # board -> its AttachedNode, the port open (a pty waits for its program in start())
+        try:
+            for name, port in sorted(cfg.attach.items()):
+                self.attached[name] = attach.open_attached(name, self.wiring, port, self.quantum, notice)
+        except attach.AttachError as exc:
+            for node in self.attached.values():
+                node.close()
+            raise ConfigError(str(exc)) from None
         if prepare is not None:  # every input is valid: nothing was written before this
             prepare()
         if sink is None:
@@ -348,6 +372,14 @@ class Match:
             self.watchdog = Watchdog(cfg.watchdog_s)
             self.watchdog.start()
         for name in sorted(self.wiring["boards"]):
+            if name in self.playback:  # a replay: what the attached node sent, from the capture
+                self.boards.append(LocalNode(name, self.playback[name]))
+                continue
+            if name in self.attached:
+                host = self.attached[name]
+                host.port.wait_for_peer(self.notice)
+                self.boards.append(LocalNode(name, host))
+                continue
             make = self._maker(name)
             if cfg.mode == "inprocess":
                 try:
@@ -368,11 +400,14 @@ class Match:
         return lambda: BoardHost(name, wiring, seed, rom[name], trace_ns, faults, world)
 
     def close(self, end: dict | None = None) -> None:
-        """Stop every process and close the capture with the end record ``end`` (none: no end record)."""
+        """Stop every process, close the attached ports and the capture with the end record ``end``
+        (none: no end record)."""
         if self.watchdog is not None:
             self.watchdog.stop()
         for node in self.boards:
             node.close()
+        for host in self.attached.values():
+            host.close()
         self.capture.close(end)
 
 
@@ -469,7 +504,8 @@ def run_match(cfg: MatchConfig, progress=None, notice=None) -> dict:
     capture_path = out / CAPTURE_NAME
     wall_start = time.perf_counter()
     period = worldlog.sample_period(cfg.quantum_us * US)
-    match = Match(cfg, capture_path, trace_ns=period, prepare=lambda: _fresh_out(out, notice, cfg.video))
+    match = Match(cfg, capture_path, trace_ns=period, prepare=lambda: _fresh_out(out, notice, cfg.video),
+                  notice=notice)
     referee = Referee(match.world.field, match.world.config["referee"])
     with _writing(out / worldlog.WORLDLOG_NAME):
         log = worldlog.WorldLogWriter(out / worldlog.WORLDLOG_NAME, match.world, period, match.traced)
@@ -484,10 +520,18 @@ def run_match(cfg: MatchConfig, progress=None, notice=None) -> dict:
         log.close()
         _failed_at_start(match, exc, out)
         raise
+    except BaseException:  # Ctrl-C while an attached pty waits for its program
+        log.close()
+        match.close({"reason": "error", "t_ns": 0})
+        raise
+    pacer = attach.Pacer(notice) if cfg.attach else None
     try:
         start_pose = match.world.true_pose()
         recorder.begin()
         tick = recorder if progress is None else _both(recorder, progress)
+        if pacer is not None:
+            tick = _both(tick, pacer)
+            pacer.begin()
         wall_loop = time.perf_counter()
         try:
             with match.hub.stopping_on_signals():
@@ -516,6 +560,9 @@ def run_match(cfg: MatchConfig, progress=None, notice=None) -> dict:
     summary = _summary(cfg, match, referee, start_pose, estimated, walls, capture_path, made)
     # each firmware's variables of interest (its report()), as JSON values: what the file holds
     summary["boards"] = json.loads(json.dumps(reports))
+    if pacer is not None:
+        summary["attached"] = dict(cfg.attach)
+        summary["pacing"] = pacer.report()
     if fault is not None:
         summary["error"] = {"board": fault.board, "t_ns": fault.t_ns, "cause": fault.cause}
         # board, time and cause always (a death or a hang has no traceback), the traceback if any

@@ -81,6 +81,8 @@ class LocalNode:
             if dog is not None:
                 dog.arm()
             self._result = self.host.run(t_end, deliveries)
+        except BoardFault:  # the host's own account of a failure (an attached node's port: sim/attach.py)
+            raise
         except _Hung:
             raise BoardFault(self.name, self.host.mcu.now, dog.cause(), kind=HUNG) from None
         except Exception as exc:

@@ -29,7 +29,7 @@ from robocon.sim import wiring as wiring_mod
 from robocon.sim.host import BoardHost
 from robocon.sim.match import ConfigError, Match, MatchConfig, firmware_fingerprint
 from robocon.sim.nodes import FIRMWARE, BoardFault
-from robocon.sim.playback import Feed, PlaybackWorld, solo_hub
+from robocon.sim.playback import Feed, PlaybackNode, PlaybackWorld, solo_hub
 from robocon.units import US, fmt_time
 
 
@@ -202,6 +202,9 @@ def check_recorded(path, header: dict) -> None:
     wiring_mod.check(header.get("wiring"), "recorded wiring")
     if not isinstance(header.get("firmware", {}), dict):  # board -> the recorded firmware's fingerprint
         raise ReplayError(f"{path}: the header's firmware is not a table of fingerprints")
+    attached = header.get("attached", {})  # boards that were a serial port's (sim/attach.py)
+    if not isinstance(attached, dict) or not set(attached) <= set(header["wiring"]["boards"]):
+        raise ReplayError(f"{path}: the header's attached is not a table of the recorded wiring's boards")
     wired = {link["name"] for link in header["wiring"]["links"]} | {"world"}
     if set(header.get("links", ())) != wired:  # the records name their links from this list
         raise ReplayError(f"{path}: the header's links do not match its recorded wiring's")
@@ -220,7 +223,12 @@ def replay(path, board: str | None = None, mode: str = "inprocess") -> ReplayRes
     if board is not None and board not in header["wiring"]["boards"]:
         known = ", ".join(header["wiring"]["boards"])
         raise ReplayError(f"{path}: no board {board!r} in this capture (boards: {known})")
-    changed = _firmware_changed(header, [board] if board is not None else sorted(header["wiring"]["boards"]))
+    attached = header.get("attached", {})
+    if board in attached:
+        raise ReplayError(f"{path}: board {board} was attached to {attached[board]} in this match: its records are "
+                          "the program's on the port, no firmware of ours; replay the whole match or another board")
+    ran = [b for b in sorted(header["wiring"]["boards"]) if b not in attached]
+    changed = _firmware_changed(header, [board] if board is not None else ran)
     end = reader.read_end()
     if board is None:
         result = _replay_match(reader, header, mode, end)
@@ -295,7 +303,7 @@ def _replay_match(reader, header: dict, mode: str, end: dict | None) -> ReplayRe
     cfg = _config(header, mode)
     t_stop, failure, prefix = _plan(end, cfg.run_ns, cfg.quantum_us * US, None)
     comparer = _Comparer(reader, prefix=prefix)
-    match = Match(cfg, None, sink=comparer)
+    match = Match(cfg, None, sink=comparer, playback=_attached_playback(reader.path, header))
 
     def run(t: int) -> None:  # a board may fail while it is built: that is part of the comparison
         match.start()
@@ -308,6 +316,17 @@ def _replay_match(reader, header: dict, mode: str, end: dict | None) -> ReplayRe
     return ReplayResult(comparer.compared, comparer.divergence, "the whole match", _ending(end, comparer, cfg.run_ns),
                         rom_changed=_rom_changed(header, match.rom, sorted(header["wiring"]["boards"])),
                         settings_changed=_settings_changed(header, match))
+
+
+def _attached_playback(path, header: dict) -> dict:
+    """For a match with nodes on serial ports (sim/attach.py): each such node played back from
+    what it sent, read from the capture as the replay goes (the outside world's bytes are inputs)."""
+    out = {}
+    for name in sorted(header.get("attached", {})):
+        mine = _is_output_of(name)
+        node = out[name] = PlaybackNode(name)
+        node.feed = Feed((rec for rec in CaptureReader(path) if mine(rec)), node.add)
+    return out
 
 
 def _is_output_of(board: str):

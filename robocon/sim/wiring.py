@@ -319,5 +319,10 @@ def _chip_ports(chip: str) -> frozenset:
     return ports
 
 
+def link_nodes(link: dict) -> set[str]:
+    """The nodes a checked link joins: every end it delivers into or is driven from."""
+    return {end.partition(":")[0] for end, _in in _ends(link, link.get("name", "link"))}
+
+
 def node_names(wiring: dict) -> list[str]:
     return list(wiring["boards"]) + list(wiring["devices"])

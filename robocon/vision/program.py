@@ -26,7 +26,7 @@ passed on the laptop's one core, shared by the threads under ``chips/eeepc_os.py
 
 import cv2
 
-from robocon.chips.eeepc import CPU_HZ
+from robocon.chips.eeepc import CPU_HZ, UART_CLOCK_HZ
 from robocon.chips.eeepc_os import Os, Spin
 from robocon.protocols import vision
 from robocon.settings import Section, at_least
@@ -34,7 +34,7 @@ from robocon.units import MS, US
 from robocon.vision import avoid, calibration, localize, searchbox
 from robocon.vision.cost import Costs
 
-COM1_DIVISOR_115200 = 1  # 1.8432 MHz UART clock / (16 * 115200)
+COM1_DIVISOR = UART_CLOCK_HZ // (16 * vision.BAUD)  # 1.8432 MHz / (16 * 115200) = 1
 LSR_DR = 0x01
 
 OPTIONS = Section("", {
@@ -85,7 +85,7 @@ class VisionProgram:
         """115200 8N1, FIFOs on."""
         r = self.r
         r.LCR = 0x83
-        r.DLL = COM1_DIVISOR_115200
+        r.DLL = COM1_DIVISOR
         r.DLM = 0
         r.LCR = 0x03
         r.FCR = 0x07

@@ -7,6 +7,7 @@ generous limits that only keep a broken run from hanging.
 
 import os
 import select
+import shutil
 import signal
 import subprocess
 import sys
@@ -147,6 +148,48 @@ def test_the_commands_play_then_record_over_a_pty(capture, tmp_path, capsys):
     assert f"recorded {len(SENT)} bytes" in capsys.readouterr().out
     assert _values(out) == SENT
     assert f"played {len(SENT)} characters of vision on vision" in play_cmd.stdout.read()
+
+
+MOTOR_COMMANDS = b"1V+0120\r2V-0040\r1V+0125\r2V-0035\r"  # the motor boxes' ASCII speed commands (5.3)
+
+
+@pytest.mark.skipif(shutil.which("picocom") is None, reason="picocom is not installed (.ci/run installs it)")
+def test_picocom_on_a_pty_sees_the_characters_play_sends(tmp_path):
+    """A user's terminal program: picocom, run on a terminal of its own (a pty this test holds), opens
+    the pty `capture play` prints and shows the motor boxes' commands as they were recorded."""
+    path = tmp_path / "motor.rbcap"
+    frame = frame_time_ns(9600, 3)
+    wiring = {"links": [{"kind": "rs485", "name": "motor_serial",
+                         "nodes": [{"end": "nav:UART0", "de": "nav:P0.13"}, {"end": "motor_left:RX"}]}],
+              "devices": {"motor_left": {"model": "motor_box", "protocol": "motor_box"}}}
+    header = dict(HEADER, wiring=wiring, links=["motor_serial"], nodes=["nav", "motor_left"])
+    with CaptureWriter(path, header) as w:
+        w.write_many([Record(1_000_000 + k * frame + (k // 8) * 8_000_000, RS485, "motor_serial", "nav", 0,
+                             (b, 9600, 3)) for k, b in enumerate(MOTOR_COMMANDS)])
+    play_cmd = subprocess.Popen([str(BIN / "robocon"), "capture", "play", str(path), "--link", "motor_serial",
+                                 "--node", "nav", "--port", "pty"],
+                                stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    master, slave = os.openpty()  # picocom's own terminal, as in a user's shell
+    log = tmp_path / "picocom.log"
+    try:
+        port = play_cmd.stdout.readline().strip()
+        assert port.startswith("/dev/"), _stderr(play_cmd)
+        term = subprocess.Popen(["picocom", "--baud", "9600", "--quiet", "--exit-after", "1000",
+                                 "--logfile", str(log), port], stdin=slave, stdout=slave, stderr=slave,
+                                start_new_session=True)
+        assert play_cmd.wait(HANG) == 0, _stderr(play_cmd)
+        term.wait(HANG)
+        shown = b""
+        while select.select([master], [], [], 0.1)[0]:
+            shown += os.read(master, 4096)
+    finally:
+        for proc in [play_cmd, *([term] if "term" in locals() else [])]:
+            proc.kill()
+            proc.wait()
+        os.close(master)
+        os.close(slave)
+    assert log.read_bytes() == MOTOR_COMMANDS  # what picocom received, byte for byte
+    assert b"1V+0120\r2V-0040\r1V+0125" in shown  # and put on its terminal
 
 
 def test_play_to_loop_url_is_read_back(capture):

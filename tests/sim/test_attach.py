@@ -1,0 +1,273 @@
+"""`robocon match --attach vision=PORT`: a program on a pty or a socket:// URL speaks for the
+vision laptop, the main board takes its packets in vision mode, and the capture replays with
+the program gone (sim/attach.py).
+
+The programs here are plain Python and pyserial, as a user's would be. No assertion is about
+wall time: the pacing's figures are the summary's, checked only for being reported. Waits on
+other threads have generous limits that only keep a broken run from hanging.
+"""
+
+import re
+import socket
+import threading
+
+import pytest
+import serial
+
+from robocon.bus.capture import CaptureReader
+from robocon.bus.records import CFG, NOTE, SENSOR, UART, Record
+from robocon.bus.serial_line import LCR_8N1
+from robocon.cli import main as cli_main
+from robocon.protocols import vision
+from robocon.sim import wiring as wiring_mod
+from robocon.sim.attach import AttachedNode, AttachError, Pacer, attachable, parse_attach
+from robocon.sim.match import MatchConfig, run_match
+from robocon.sim.replay import replay
+from robocon.units import MS, S
+
+HANG = 30  # s: only a broken run waits this long
+# 115200 8N1: a start bit, 8 data bits and a stop bit, 10 bits of 1/115200 s each
+CHAR_NS = round(10 * S / 115_200)
+BLOCK, LINES, OBSTACLES = (1234, -56), 3, [(2000, 100), (2500, -300)]
+PACKET = vision.encode(vision.TYPE_RESULT, vision.result_payload(BLOCK, LINES, OBSTACLES))
+
+
+class _Program:
+    """The user's vision program: opens ``url`` with pyserial and sends PACKET every 50 ms."""
+
+    def __init__(self):
+        self.url = None
+        self.opened = threading.Event()
+        self.stop = threading.Event()
+        self.sent = 0
+        self.error = None
+        self.thread = threading.Thread(target=self._run, daemon=True)
+
+    def notice(self, line: str) -> None:  # run_match's notice: the pty's path is in the first line
+        found = re.match(r"vision is attached to (\S+):", line)
+        if found and self.url is None:
+            self.url = found.group(1)
+            self.thread.start()
+
+    def _run(self):
+        try:
+            with serial.serial_for_url(self.url, baudrate=vision.BAUD, timeout=0) as port:
+                self.opened.set()
+                while not self.stop.wait(0.05):
+                    port.write(PACKET)
+                    self.sent += 1
+        except serial.SerialException:
+            pass  # the match ended and closed its end (EIO): the program's end too
+        except Exception as exc:  # reported by the test
+            self.error = exc
+            self.opened.set()
+
+
+def _vision_bytes(path):
+    """The records the attached node put on the vision link, in capture order."""
+    return [rec for rec in CaptureReader(path) if rec.link == "vision" and rec.src == "vision"]
+
+
+def _check_match(out, summary, program):
+    assert program.error is None, program.error
+    assert program.sent >= 5
+    main = summary["boards"]["main"]["vision"]
+    # the main board took the program's packets, whole (its parser checks the sum), in vision mode
+    assert main["mode"] is True
+    assert main["packets"] >= program.sent - 3  # the last one or two may still be on the line at the end
+    assert main["last"] == {"block": list(BLOCK), "lines": LINES, "obstacles": [list(o) for o in OBSTACLES]}
+    assert summary["pacing"]["worst_lag_s"] >= 0 and "attached" in summary
+    recs = _vision_bytes(out / "capture.rbcap")
+    assert recs[0] == Record(0, UART, "vision", "vision", CFG, (0, vision.BAUD, LCR_8N1))
+    chars = [rec for rec in recs if not rec.flags]
+    data = bytes(rec.payload[0] for rec in chars)
+    assert data.startswith(PACKET * 3)
+    # every byte read from the port is the program's (it may write a last packet or two after the last read)
+    got = summary["boards"]["vision"]["bytes_in"]
+    assert (program.sent - 2) * len(PACKET) <= got <= program.sent * len(PACKET)
+    assert data == (PACKET * program.sent)[: len(data)] and len(data) <= got
+    # a packet written at once leaves back to back, a character time apart (the line's baud)
+    first = chars[: len(PACKET)]
+    assert [b.t_ns - a.t_ns for a, b in zip(first, first[1:])] == [CHAR_NS] * (len(PACKET) - 1)
+    # no camera frames reach an attached laptop's records, and nothing of its own simulated program
+    assert all(rec.kind == UART for rec in recs)
+
+
+@pytest.mark.parametrize("mode", ["inprocess", "multiprocess"])
+def test_a_pty_program_drives_the_main_boards_vision_mode_and_the_capture_replays_without_it(tmp_path, mode):
+    program = _Program()
+    cfg = MatchConfig(duration_s=1.5, mode=mode, out=str(tmp_path), scenario="still",
+                      settings={"main.vision_mode": "on"}, attach={"vision": "pty"})
+    summary = run_match(cfg, notice=program.notice)
+    program.stop.set()
+    program.thread.join(HANG)
+    assert program.url.startswith("/dev/")
+    _check_match(tmp_path, summary, program)
+    assert CaptureReader(tmp_path / "capture.rbcap").header["attached"] == {"vision": "pty"}
+    # the program is gone: its bytes come from the capture, every record compared
+    whole = replay(tmp_path / "capture.rbcap")
+    assert whole.identical, whole.summary_line()
+    alone = replay(tmp_path / "capture.rbcap", board="main")
+    assert alone.identical, alone.summary_line()
+
+
+def test_a_socket_url_stands_for_the_laptop_too(tmp_path):
+    """pyserial's socket:// handler: the program is a TCP server the match connects to."""
+    server = socket.create_server(("127.0.0.1", 0))
+    port = server.getsockname()[1]
+    program = _Program()
+
+    def serve():
+        server.settimeout(HANG)
+        conn, _ = server.accept()
+        with conn:
+            program.opened.set()
+            while not program.stop.wait(0.05):
+                try:
+                    conn.sendall(PACKET)
+                except OSError:
+                    return  # the match ended and closed its end
+                program.sent += 1
+
+    thread = threading.Thread(target=serve, daemon=True)
+    thread.start()
+    cfg = MatchConfig(duration_s=1.0, mode="inprocess", out=str(tmp_path), scenario="still",
+                      settings={"main.vision_mode": "on"}, attach={"vision": f"socket://127.0.0.1:{port}"})
+    try:
+        summary = run_match(cfg)
+    finally:
+        program.stop.set()
+        thread.join(HANG)
+        server.close()
+    _check_match(tmp_path, summary, program)
+    assert replay(tmp_path / "capture.rbcap").identical
+
+
+def test_outside_vision_mode_the_main_board_drops_what_the_port_sends(tmp_path):
+    program = _Program()
+    cfg = MatchConfig(duration_s=1.0, mode="inprocess", out=str(tmp_path), scenario="still",
+                      settings={"main.vision_mode": "off"}, attach={"vision": "pty"})
+    summary = run_match(cfg, notice=program.notice)
+    program.stop.set()
+    program.thread.join(HANG)
+    main = summary["boards"]["main"]["vision"]
+    assert program.sent >= 5 and main["packets"] == 0 and main["last"] is None
+    assert main["dropped"] >= (program.sent - 3) * len(PACKET) and main["overruns"] == 0
+
+
+# -- the parts, by hand -----------------------------------------------------------------------
+
+class _FakePort:
+    def __init__(self, chunks):
+        self.chunks = list(chunks)
+        self.written = b""
+
+    def read(self, timeout):
+        return self.chunks.pop(0) if self.chunks else b""
+
+    def write(self, data):
+        self.written += data
+
+    def close(self):
+        pass
+
+
+def test_a_burst_goes_out_back_to_back_and_what_falls_past_the_quantum_waits():
+    q = 1 * MS
+    # 15 characters (in two reads) of 86.8 us: 12 fit in the first 1 ms quantum (11 x 86.8 = 955 us), 3 in the next
+    node = AttachedNode("vision", "vision", "fake", _FakePort([bytes(range(10)), bytes(range(10, 15)), b"", b"", b"\xAA"]), q)
+    recs, nxt = node.run(q, [(0, "COM1", ("rx", 0x41, 0))])
+    assert nxt == q  # looked at every quantum
+    assert recs[0] == Record(0, UART, "vision", "vision", CFG, (0, 115200, LCR_8N1))
+    chars = recs[1:]
+    assert [r.t_ns for r in chars] == [k * CHAR_NS for k in range(12)]
+    assert [r.payload[0] for r in chars] == list(range(12))
+    assert node.port.written == b"A"  # what the main board sent goes out on the port
+    recs, _ = node.run(2 * q, [])
+    assert [r.t_ns for r in recs] == [k * CHAR_NS for k in range(12, 15)] and [r.payload[0] for r in recs] == [12, 13, 14]
+    recs, _ = node.run(3 * q, [])  # a byte seen in a later quantum starts at that quantum's start
+    assert [(r.t_ns, r.payload[0]) for r in recs] == [(2 * q, 0xAA)]
+    assert node.report()["bytes_in"] == 16 and node.report()["bytes_out"] == 1
+
+
+def test_the_pacer_holds_virtual_time_behind_the_wall_clock_and_says_once_when_it_falls_behind():
+    now = [100.0]
+    slept, said = [], []
+    pacer = Pacer(said.append, clock=lambda: now[0], sleep=slept.append)
+    pacer.begin()
+    now[0] = 100.0004
+    pacer(1 * MS)  # the quantum's end is 0.6 ms ahead of the wall clock: wait for it
+    assert slept == [pytest.approx(0.0006)]
+    now[0] = 100.3
+    pacer(100 * MS)  # 0.2 s behind
+    now[0] = 100.5
+    pacer(200 * MS)  # 0.3 s behind: said once only
+    assert len(said) == 1 and "0.200 s behind" in said[0] and "0.33x real time" in said[0]
+    assert pacer.report() == {"worst_lag_s": 0.3, "fell_behind": True}
+
+
+def test_only_a_board_on_uart_links_alone_can_be_attached():
+    wiring = wiring_mod.load(None)
+    assert attachable(wiring, "vision") == "vision"
+    for node, why in (("nav", "RS-485 and SPI nodes are out of scope"), ("main", "RS-485 and SPI"),
+                      ("motor_left", "a device of the world"), ("nobody", "not a board")):
+        with pytest.raises(AttachError, match=why):
+            attachable(wiring, node)
+    assert parse_attach(["vision=pty"]) == {"vision": "pty"}
+    for bad in (["vision"], ["=pty"], ["vision=pty", "vision=loop://"]):
+        with pytest.raises(AttachError):
+            parse_attach(bad)
+
+
+@pytest.mark.parametrize("argv, words", [
+    (["--attach", "nav=pty"], "RS-485 and SPI nodes are out of scope"),
+    (["--attach", "vision=/dev/no-such-port"], "--attach vision=/dev/no-such-port: cannot open"),
+    (["--attach", "vision"], "give NODE=PORT"),
+])
+def test_a_bad_attach_is_one_line_and_exit_2_with_nothing_written(tmp_path, capsys, argv, words):
+    out = tmp_path / "out"
+    assert cli_main(["match", "--duration", "1", "--out", str(out), "--no-progress", *argv]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and words in err
+    assert not out.exists()
+
+
+def test_the_attached_board_alone_is_not_replayed(tmp_path, capsys):
+    cfg = MatchConfig(duration_s=0.2, mode="inprocess", out=str(tmp_path), scenario="still",
+                      attach={"vision": "loop://"})
+    run_match(cfg)
+    assert cli_main(["replay", str(tmp_path / "capture.rbcap"), "--board", "vision"]) == 2
+    err = capsys.readouterr().err
+    assert "was attached to loop://" in err and err.count("\n") == 1
+    # nothing came on loop:// (the main board sends nothing): no character of the laptop's in the capture
+    recs = _vision_bytes(tmp_path / "capture.rbcap")
+    assert [r.flags for r in recs] == [CFG]
+    assert not any(r.kind == SENSOR or r.flags & NOTE for r in recs)
+
+
+def test_a_port_that_fails_stops_the_match_as_a_dying_board_with_the_capture_kept(tmp_path, capsys):
+    server = socket.create_server(("127.0.0.1", 0))
+    port = server.getsockname()[1]
+    closed = threading.Event()
+
+    def serve():  # one packet, then the program goes away
+        server.settimeout(HANG)
+        conn, _ = server.accept()
+        conn.sendall(PACKET)
+        closed.wait(0.3)
+        conn.close()
+
+    thread = threading.Thread(target=serve, daemon=True)
+    thread.start()
+    out = tmp_path / "out"
+    code = cli_main(["match", "--duration", "20", "--mode", "inprocess", "--scenario", "still", "--no-progress",
+                     "--out", str(out), "--attach", f"vision=socket://127.0.0.1:{port}"])
+    thread.join(HANG)
+    server.close()
+    assert code == 3
+    err = capsys.readouterr().err.strip().splitlines()[-1]
+    assert err.startswith("robocon: board vision failed at ") and "attached port socket://" in err
+    end = CaptureReader(out / "capture.rbcap").read_end()
+    assert end["reason"] == "board_failure" and end["board"] == "vision" and end["kind"] == "died"
+    assert end["t_ns"] < 20 * S and (out / "fault.log").exists()
+    assert bytes(r.payload[0] for r in _vision_bytes(out / "capture.rbcap") if not r.flags) == PACKET
