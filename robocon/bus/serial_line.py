@@ -133,12 +133,29 @@ def frame_bits(value: int, lcr: int) -> tuple[int, ...]:
     return tuple(bits)
 
 
+_PARITIES = "OEMS"  # LCR bits 5:4 with parity enabled: odd, even, mark, space
+
+
 def lcr_name(lcr: int) -> str:
     """Conventional short form, e.g. '8N1'."""
     parity = "N"
     if parity_enabled(lcr):
-        parity = "OEMS"[(lcr >> 4) & 0x03]
+        parity = _PARITIES[(lcr >> 4) & 0x03]
     return f"{word_length(lcr)}{parity}{stop_bits(lcr)}"
+
+
+def lcr_of_name(text: str) -> int:
+    """The inverse of ``lcr_name``: ``"8N1"`` (data bits 5..8, parity N/E/O/M/S, stop bits 1 or 2,
+    any case) -> its LCR code; ValueError for anything else."""
+    t = text.strip().upper()
+    if len(t) != 3 or t[0] not in "5678" or t[1] not in "N" + _PARITIES or t[2] not in "12":
+        raise ValueError(f"line format {text!r} is not like 8N1 (data bits 5-8, parity N/E/O/M/S, stop bits 1 or 2)")
+    lcr = int(t[0]) - 5
+    if t[2] == "2":
+        lcr |= 0x04
+    if t[1] != "N":
+        lcr |= 0x08 | _PARITIES.index(t[1]) << 4
+    return lcr
 
 
 def decode_levels(level_at, t_start: int, baud: int, lcr: int) -> tuple[int, int, int]:

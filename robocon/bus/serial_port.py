@@ -45,7 +45,8 @@ from typing import NamedTuple
 from robocon.bus.capture import CaptureReader, CaptureWriter, wiring_links
 from robocon.bus.decode import line_activity
 from robocon.bus.records import CFG, KIND_NAMES, RS485, UART, Record
-from robocon.bus.serial_line import LCR_8N1, frame_time_ns, lcr_name, parity_enabled, stop_bits, word_length
+from robocon.bus.serial_line import (LCR_8N1, frame_time_ns, lcr_name, lcr_of_name, parity_enabled, stop_bits,
+                                      word_length)
 from robocon.units import S
 
 PTY = "pty"
@@ -58,9 +59,6 @@ PROTOCOLS = {"vision": UART, "rs485": RS485, "motor_box": RS485}
 #: The recorder's own end of a recorded link (the port's other end is --node).
 RECORDER = "robocon"
 
-_PARITY_SELECT = {"O": 0, "E": 1, "M": 2, "S": 3}  # LCR bits 5:4 (bus/serial_line.py)
-
-
 class PortError(ValueError):
     """A port that cannot be opened or used, or an argument about it (one line)."""
 
@@ -72,16 +70,11 @@ class PlayError(ValueError):
 # -- line formats -------------------------------------------------------------------------
 
 def parse_line_format(text: str) -> int:
-    """``"8N1"`` (data bits 5..8, parity N/E/O/M/S, stop bits 1 or 2) -> its 16C550 LCR code."""
-    t = text.strip().upper()
-    if len(t) != 3 or t[0] not in "5678" or t[1] not in "NEOMS" or t[2] not in "12":
-        raise PortError(f"line format {text!r} is not like 8N1 (data bits 5-8, parity N/E/O/M/S, stop bits 1 or 2)")
-    lcr = int(t[0]) - 5
-    if t[2] == "2":
-        lcr |= 0x04
-    if t[1] != "N":
-        lcr |= 0x08 | _PARITY_SELECT[t[1]] << 4
-    return lcr
+    """``"8N1"`` -> its 16C550 LCR code (``serial_line.lcr_of_name``); PortError for a bad one."""
+    try:
+        return lcr_of_name(text)
+    except ValueError as exc:
+        raise PortError(str(exc)) from None
 
 
 def pyserial_settings(lcr: int) -> dict:

@@ -80,7 +80,10 @@ Not modelled, and refused where a firmware would rely on it:
   with EN_AA set on an enabled pipe (the PRX would send one) raise ``NotModelled``
   naming EN_AA. Firmware must write EN_AA = 0x00 and SETUP_RETR = 0x00, as drivers
   of a no-ack link do; MAX_RT then never rises and OBSERVE_TX stays 0.
-- Carrier detect: CD reads 0 (a packet reaches the chip only once it has ended).
+- Carrier detect: a packet reaches the chip only once it has ended, so the model cannot say
+  when a carrier is on the channel. CD reads 0 outside RX mode, where the part's is 0 too;
+  read in RX mode it raises ``NotModelled`` naming CD (a firmware that sensed the channel
+  before sending would otherwise always find it free).
 - The ACTIVATE features (above); power-on reset time (the chip is ready at once).
 """
 
@@ -485,6 +488,9 @@ class Nrf24l01:
             return self.status()
         if reg == FIFO_STATUS:
             return self.fifo_status()
+        if reg == CD and self.state == RX:
+            raise NotModelled("nRF24L01: CD (carrier detect) is not modelled: the model hears a packet only "
+                              "once it has ended, so it cannot say when the channel is busy")
         return self.regs[reg]
 
     def _write_byte(self, reg: int, i: int, v: int) -> None:

@@ -20,7 +20,7 @@ import serial
 
 from robocon.bus.capture import CaptureReader, CaptureWriter
 from robocon.bus.records import CFG, NOTE, PWM, RADIO, RS485, SPI, UART, WIRE, Record
-from robocon.bus.serial_line import frame_time_ns
+from robocon.bus.serial_line import frame_time_ns, lcr_name, lcr_of_name
 from robocon.bus.serial_port import (
     Char,
     PtyPort,
@@ -381,3 +381,6 @@ def test_record_refuses_bad_arguments(tmp_path, capsys, args):
 def test_line_formats():
     assert [parse_line_format(f) for f in ("8N1", "7e2", "5N1", "8O1", "8M1", "8S2")] == [
         0x03, 0x1E, 0x00, 0x0B, 0x2B, 0x3F]
+    # the inverse of the name every capture listing prints, for every format a 16C550 has (without
+    # parity, LCR bits 5:4 are unused: their code has them 0)
+    assert all(lcr_of_name(lcr_name(lcr)) == lcr for lcr in range(0x40) if lcr & 0x08 or not lcr & 0x30)

@@ -433,6 +433,18 @@ def test_rx_mode_with_auto_ack_on_an_enabled_pipe_is_refused_naming_en_aa():
         b.chip.set_ce(1)
 
 
+def test_carrier_detect_reads_0_outside_rx_and_is_refused_in_rx_mode():
+    """CD: the model hears a packet only once it has ended, so in RX mode, where the part's CD
+    would follow the channel, a read is refused rather than always saying "free"."""
+    b = Bench()
+    assert b.read(nrf.CD) == [0]  # power down: the part's CD is 0 too
+    b.prx()
+    b.run(nrf.TSTBY2A_NS)
+    assert b.chip.state == nrf.RX
+    with pytest.raises(nrf.NotModelled, match="CD"):
+        b.read(nrf.CD)
+
+
 def test_not_modelled_is_a_firmware_fault_and_activate_is_refused():
     assert issubclass(nrf.NotModelled, FirmwareFault)
     b = Bench()
