@@ -6,6 +6,7 @@
 - ``metrics.py``: what one run's world log gives (end error, line crossings, distance from
   the planned path, heading drift);
 - ``runner.py``: the process pool, the seeds, the progress bar, the run folders;
+- ``cluster.py``: the same runs as Ray tasks (``--ray``), their files shipped back;
 - ``report.py``: NAME.json, NAME.md, NAME.png.
 
 docs/FIDELITY.md ("Reproducing the thesis's tables") says what each experiment does and how

@@ -5,7 +5,8 @@ the settings table before anything runs), runs them on a ``ProcessPoolExecutor``
 context, ``workers`` processes, default the machine's cores), each one a ``run_match`` in
 ``inprocess`` mode writing its own folder ``OUT/NAME/runs/<group>/<run>/`` (capture, world
 log, summary, trajectory), measures each run's world log in its worker, and writes the
-report (report.py): ``OUT/NAME.json``, ``OUT/NAME.md``, ``OUT/NAME.png``.
+report (report.py): ``OUT/NAME.json``, ``OUT/NAME.md``, ``OUT/NAME.png``. With ``ray`` the
+same tasks run as Ray tasks instead (cluster.py), with the same results and files.
 
 Seeds: run i (counted from 0) of every group has the seed
 ``numpy.random.SeedSequence(seed, spawn_key=(i,)).generate_state(1)[0]`` (what
@@ -197,22 +198,34 @@ def _frame_experiment(name, runs, seed, workers, out, sets, duration_scale) -> d
 
 def reproduce(name: str, runs: int | None = None, seed: int = 0, workers: int | None = None,
               out=DEFAULT_OUT, sets: dict | None = None, duration_scale: float = 1.0,
-              progress: bool = True) -> dict:
+              progress: bool = True, ray: str | None = None) -> dict:
     """Run the experiment ``name`` and write its report; returns the report (NAME.json's content)
-    with the paths written under ``"files"`` (not in the JSON)."""
+    with the paths written under ``"files"`` (not in the JSON). ``ray``: run the runs as Ray
+    tasks instead, on a local Ray (``"local"``) or a cluster's address (cluster.py)."""
     if name in exps.FRAME_EXPERIMENTS:
+        if ray is not None:
+            raise PlanError(f"--ray: {name} runs no matches (its frames are the vision laptop's); "
+                            "run it without --ray")
         return _frame_experiment(name, runs, seed, workers, out, sets, duration_scale)
     try:
         exp = exps.get(name)
     except KeyError as exc:
         raise PlanError(exc.args[0]) from None
     runs = exp.runs if runs is None else runs
-    workers = (os.cpu_count() or 1) if workers is None else workers
-    _check(workers, seed)
+    if workers is None and ray in (None, "local"):  # on a cluster: its CPUs (cluster.session)
+        workers = os.cpu_count() or 1
+    _check(1 if workers is None else workers, seed)
     tasks = plan(exp, runs, seed, out, sets, duration_scale)
-    _clear_runs(out, name)
     wall = time.perf_counter()
-    results = execute(tasks, workers, progress)
+    if ray is None:
+        _clear_runs(out, name)
+        results = execute(tasks, workers, progress)
+    else:
+        from robocon.reproduce import cluster
+
+        with cluster.session(ray, workers) as (ray_module, in_flight):  # Ray missing or silent: nothing written
+            _clear_runs(out, name)
+            results = cluster.execute(ray_module, in_flight, tasks, progress)
     table = report.tabulate(exp, results, runs, seed, sets or {}, duration_scale)
     files = report.write(table, exp, Path(out))
     return {**table, "files": [str(f) for f in files], "wall_s": time.perf_counter() - wall}

@@ -1,0 +1,228 @@
+"""Run an experiment's runs as Ray tasks: on a Ray started here (``--ray local``) or on a cluster (``--ray ADDRESS``).
+
+The same tasks as the local pool (runner.plan: the same seeds), each a Ray task of one CPU
+that runs its match with ``runner.run_task`` and measures it where it runs. A worker's disk is
+not the driver's on a cluster, so the task runs in a temporary folder on the worker and returns
+its result and its files' bytes (the files ``robocon.sim.match.run_files`` names); the driver
+writes them into the task's own folder, so the output folder is the one the local pool
+writes. ``--ray local`` takes the same path (one code path to test).
+
+No run file records its folder: the capture's header holds ``MatchConfig.simulated()``, which
+leaves the output folder out (sim/match.py), and the world log, the trajectory and the result
+hold none, so a run in ``/tmp/robocon-run-XXXX`` writes the bytes a run in
+``OUT/NAME/runs/<row>/<run>`` does (tests/reproduce/test_ray.py compares them). summary.json
+differs between any two runs by its wall-clock fields (``wall_s``, ``startup_s``,
+``realtime_factor``), on the pool as here; the report's JSON holds no wall-clock time.
+
+``workers``: with ``local``, the CPUs the local Ray gets (default the machine's cores); with an
+ADDRESS, the most tasks in flight at once (default the cluster's CPUs when it is joined). Either
+way the driver keeps at most that many tasks submitted, so that what waits to be fetched is
+bounded (the object store stays small) and Ctrl-C has few to cancel.
+
+An ADDRESS is one Ray's ``ray.init(address=...)`` takes: ``auto`` or ``HOST:PORT`` of a cluster
+this machine is a node of (the head, or a machine joined with ``ray start --address``), or
+``ray://HOST:10001`` (Ray Client, ``pip install 'ray[client]'``). Every node needs this robocon
+installed (the same commit: the firmware runs there). The driver disconnects afterwards and
+leaves the cluster running.
+
+A cluster that does not answer is one line within about ``CONNECT_BUDGET_S`` seconds: by
+default Ray 2.61 retries a GCS that is not there 20 times (RAY_NUM_REDIS_GET_RETRIES), each
+5 s to connect the channel, 5 s for its pubsub and 30 s for the cluster ID (observed: 41 s an
+attempt). ``CONNECT_ENV`` makes it one attempt (RAY_gcs_server_port_wait_time_s, read by
+ray/_private/node.py at the call) of 3 + 3 + 4 s (RAY_gcs_rpc_server_connect_timeout_s and
+RAY_py_gcs_connect_timeout_s, read by Ray's C++ core when ``ray`` is imported: set before the
+import, so in a process that imported Ray before only the first holds). Each is set only where
+the environment has not set it, only to join a cluster (a local Ray's processes would inherit
+them) and only for the connect. Lowering RAY_gcs_rpc_server_reconnect_timeout_s
+instead is no use: past it Ray's core terminates the process.
+
+Ray is an optional extra (``pip install 'robocon[cluster]'``), imported here only.
+"""
+
+import dataclasses
+import logging
+import os
+import signal
+import sys
+import tempfile
+from contextlib import contextmanager
+from pathlib import Path
+
+from robocon.reproduce.runner import PlanError, Task, run_task
+
+LOCAL = "local"
+INSTALL = "pip install 'robocon[cluster]'"
+#: the local Ray's object store: a run's files pass through it (a few MB each), and the
+#: default (30 % of memory) would hold 7 GB of a 24 GB machine for nothing
+OBJECT_STORE_BYTES = 150 * 1024 ** 2
+CONNECT_ENV = {"RAY_gcs_server_port_wait_time_s": "1", "RAY_gcs_rpc_server_connect_timeout_s": "3",
+               "RAY_py_gcs_connect_timeout_s": "4"}
+CONNECT_BUDGET_S = 3 + 3 + 4
+
+
+class ClusterError(PlanError):
+    """Ray is not installed, or the cluster cannot be reached (one line for the user)."""
+
+
+@contextmanager
+def _connect_bounds(address: str):
+    """CONNECT_ENV for the block, where the environment has not set them; only to join a cluster
+    (a local Ray's processes would inherit them) and only for the connect (a Ray started later in
+    this process likewise)."""
+    added = [] if address == LOCAL else [name for name in CONNECT_ENV if name not in os.environ]
+    os.environ.update({name: CONNECT_ENV[name] for name in added})
+    try:
+        yield
+    finally:
+        for name in added:
+            os.environ.pop(name, None)
+
+
+def _import_ray():
+    try:
+        import ray
+    except ImportError:
+        raise ClusterError(f"--ray needs Ray, an optional extra: {INSTALL}") from None
+    return ray
+
+
+@contextmanager
+def _stderr_held():
+    """File descriptor 2 into a temporary file for the block: Ray's C++ core writes its connect
+    retries there, not through Python. Yields the file; the caller decides what to pass on."""
+    sys.stderr.flush()
+    saved = os.dup(2)
+    with tempfile.TemporaryFile() as held:
+        os.dup2(held.fileno(), 2)
+        try:
+            yield held
+        finally:
+            sys.stderr.flush()
+            os.dup2(saved, 2)
+            os.close(saved)
+
+
+def _connect(ray, address: str, workers: int | None) -> None:
+    quiet = {"logging_level": logging.ERROR, "log_to_driver": False}
+    sigterm = signal.getsignal(signal.SIGTERM)  # ray.init puts its own (sys.exit): the CLI's says what it kept
+    try:
+        if address == LOCAL:  # "local": a new Ray here, even with RAY_ADDRESS set
+            ray.init(address=LOCAL, num_cpus=workers, include_dashboard=False,
+                     object_store_memory=OBJECT_STORE_BYTES, **quiet)
+            return
+        with _stderr_held() as held:
+            try:
+                ray.init(address=address, **quiet)
+            except (ConnectionError, ValueError, RuntimeError, TimeoutError) as exc:
+                # ConnectionError: nothing answers there, or its token is not ours (AuthenticationError);
+                # ValueError: not an address, or Ray Client without ray[client]
+                ray.shutdown()  # what the failed connect left half made
+                detail = " ".join(str(exc).split())
+                raise ClusterError(f"--ray {address}: cannot connect: {detail}") from None
+            held.seek(0)
+            said = held.read()
+        if said:
+            sys.stderr.write(said.decode(errors="replace"))
+    finally:
+        if signal.getsignal(signal.SIGTERM) is not sigterm:
+            signal.signal(signal.SIGTERM, sigterm)
+
+
+@contextmanager
+def session(address: str, workers: int | None):
+    """Ray started (``local``) or joined (an ADDRESS) for the block; yields the most tasks to keep
+    in flight. A ClusterError before anything is written when Ray is missing or does not answer."""
+    if not address.strip():
+        raise ClusterError("--ray: give `local` or a cluster's ADDRESS")
+    with _connect_bounds(address):
+        ray = _import_ray()
+        _connect(ray, address, workers)
+    try:
+        yield ray, workers or max(1, int(ray.cluster_resources().get("CPU", 1)))
+    finally:
+        ray.shutdown()  # a local Ray stops; a cluster is only left
+
+
+def run_shipped(task: Task) -> tuple[dict, dict]:
+    """Run one task in a temporary folder of the worker's machine: its result and its files' bytes."""
+    from robocon.sim.match import run_files
+
+    with tempfile.TemporaryDirectory(prefix="robocon-run-") as tmp:
+        result = run_task(dataclasses.replace(task, out=tmp))
+        files = {name: (Path(tmp) / name).read_bytes() for name in run_files() if (Path(tmp) / name).is_file()}
+    return result, files
+
+
+def _keep(task: Task, files: dict) -> None:
+    folder = Path(task.out)
+    folder.mkdir(parents=True, exist_ok=True)
+    for name, data in files.items():
+        (folder / name).write_bytes(data)
+
+
+@contextmanager
+def _signal_exceptions_kept():
+    """What the SIGTERM handler raises, raised as it was: a signal that arrives inside ray.wait or
+    ray.get comes out as a plain KeyboardInterrupt (Ray's core checks for signals and raises its
+    own), which would turn the CLI's SIGTERM (exit 143) into a SIGINT (130)."""
+    previous = signal.getsignal(signal.SIGTERM)
+    if not callable(previous):
+        yield
+        return
+    raised = []
+
+    def handler(signum, frame):
+        try:
+            previous(signum, frame)
+        except BaseException as exc:
+            raised.append(exc)
+            raise
+
+    signal.signal(signal.SIGTERM, handler)
+    try:
+        yield
+    except KeyboardInterrupt as exc:
+        if raised and exc is not raised[-1]:
+            raise raised[-1] from None
+        raise
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+
+
+def execute(ray, in_flight: int, tasks: list[Task], progress: bool = True) -> list[dict]:
+    """Run the tasks as Ray tasks, at most ``in_flight`` at once; the results in the tasks' order,
+    each run's files in its folder. Ctrl-C (or a task that raises) cancels the rest."""
+    from robocon.sim.progress import ProgressBar
+    from robocon.units import S
+
+    remote = ray.remote(num_cpus=1)(run_shipped)
+    results = [None] * len(tasks)
+    pending = {}  # ObjectRef -> the task's index
+    queue = iter(range(len(tasks)))
+
+    def submit() -> None:
+        n = next(queue, None)
+        if n is not None:
+            pending[remote.remote(tasks[n])] = n
+
+    try:
+        with _signal_exceptions_kept(), ProgressBar(sum(t.duration_s for t in tasks), enabled=progress) as bar:
+            for _ in range(in_flight):
+                submit()
+            done_s = 0.0
+            while pending:
+                (ref,), _ = ray.wait(list(pending), num_returns=1)
+                n = pending.pop(ref)
+                result, files = ray.get(ref)
+                _keep(tasks[n], files)
+                results[n] = result
+                submit()
+                done_s += tasks[n].duration_s
+                bar.update(round(done_s * S))
+                if result["error"]:
+                    bar.say(f"{tasks[n].out}: {result['error']}")
+    except BaseException:
+        for ref in pending:
+            ray.cancel(ref, force=True)
+        raise
+    return results

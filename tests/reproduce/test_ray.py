@@ -1,0 +1,154 @@
+"""`robocon reproduce --ray`: the runs as Ray tasks give the local pool's report byte for byte and
+the same run files; without Ray, with a cluster that does not answer or with an experiment that
+runs no matches, one line and exit 2. Skipped without Ray (`pip install 'robocon[cluster]'`).
+
+The runs are the cheapest match experiment's (gyro-drift: the robot stands still), two of them,
+shortened as tests/reproduce/test_reproduce.py shortens them; a local Ray takes about 10 s to
+start on a 2-core machine, `ray start --head` about 6 s; the file takes about 30 s."""
+
+import json
+import os
+import socket
+import subprocess
+import sys
+import threading
+import time
+from pathlib import Path
+
+import pytest
+
+pytest.importorskip("ray")
+
+from robocon.cli import main  # noqa: E402
+from robocon.reproduce import cluster  # noqa: E402
+from tests.quick import QUICK_START  # noqa: E402
+from tests.reproduce.test_reproduce import SCALE  # noqa: E402
+
+NAME = "gyro-drift"
+ARGS = [NAME, "--runs", "2", "--seed", "5", "--no-progress", "--duration-scale", str(SCALE),
+        *[a for k, v in QUICK_START.items() for a in ("--set", f"{k}={v}")]]
+WALL_CLOCK = {"wall_s", "startup_s", "realtime_factor"}  # summary.json's, different in any two runs
+
+
+def _run(capsys, *argv):
+    code = main(list(argv))
+    out = capsys.readouterr()
+    return code, out.out, out.err
+
+
+def _files(out: Path) -> dict:
+    return {str(p.relative_to(out)): p.read_bytes() for p in sorted(out.rglob("*")) if p.is_file()}
+
+
+def _same_runs(a: dict, b: dict) -> None:
+    assert sorted(a) == sorted(b)
+    assert sum(1 for k in a if k.endswith("capture.rbcap")) == 2
+    for name in a:
+        if name.endswith("summary.json"):
+            sa, sb = json.loads(a[name]), json.loads(b[name])
+            assert {k: v for k, v in sa.items() if k not in WALL_CLOCK} == \
+                {k: v for k, v in sb.items() if k not in WALL_CLOCK}, name
+        else:
+            assert a[name] == b[name], name  # captures, world logs, pictures, NAME.json/.md/.png
+
+
+@pytest.fixture(scope="module")
+def pool(tmp_path_factory) -> dict:
+    """The runs on the local pool: the files every other way must write."""
+    out = tmp_path_factory.mktemp("pool")
+    assert main(["reproduce", *ARGS, "--workers", "2", "--out", str(out)]) == 0
+    return _files(out)
+
+
+def test_a_local_ray_gives_the_pool_s_table_and_files(capsys, tmp_path, pool):
+    code, stdout, err = _run(capsys, "reproduce", *ARGS, "--ray", "local", "--workers", "2", "--out", str(tmp_path))
+    assert code == 0 and f"{NAME}.json" in stdout and not err, err
+    ray = _files(tmp_path)
+    assert pool[f"{NAME}.json"] == ray[f"{NAME}.json"]
+    assert "wall" not in pool[f"{NAME}.json"].decode()  # the wall-clock time is the CLI's line, not the JSON's
+    _same_runs(pool, ray)
+
+
+def test_without_ray_the_option_says_how_to_get_it(capsys, tmp_path, monkeypatch):
+    monkeypatch.setitem(sys.modules, "ray", None)  # `import ray` raises ImportError
+    code, _, err = _run(capsys, "reproduce", *ARGS, "--ray", "local", "--out", str(tmp_path / "out"))
+    assert code == 2 and len(err.strip().splitlines()) == 1 and "pip install 'robocon[cluster]'" in err, err
+    assert not (tmp_path / "out").exists()
+
+
+def test_an_experiment_without_matches_is_refused(capsys, tmp_path):
+    code, _, err = _run(capsys, "reproduce", "table-7.1", "--ray", "local", "--out", str(tmp_path / "out"))
+    assert code == 2 and len(err.strip().splitlines()) == 1 and "runs no matches" in err, err
+    assert not (tmp_path / "out").exists()
+
+
+def _free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+@pytest.fixture(scope="module", autouse=True)
+def unanswered(tmp_path_factory):
+    """The CLI against an address nothing listens at, in a process of its own (the connect's
+    bounds are read when Ray is imported), started before this file's first test so that its
+    seconds of waiting for the network overlap the others; a thread times it. Token
+    authentication off, so that the connect reaches the network whether or not this machine has
+    a token (without one it fails at once, also in one line)."""
+    env = {k: v for k, v in os.environ.items() if not k.startswith("RAY_")}
+    env["RAY_AUTH_MODE"] = "disabled"
+    address = f"127.0.0.1:{_free_port()}"
+    out = tmp_path_factory.mktemp("unanswered") / "out"
+    got = {"address": address, "out": out}
+
+    def run():
+        start = time.perf_counter()
+        got["done"] = subprocess.run([sys.executable, "-m", "robocon.cli", "reproduce", *ARGS, "--ray", address,
+                                      "--out", str(out)], capture_output=True, text=True, env=env,
+                                     cwd=Path(__file__).parents[2], timeout=10 * cluster.CONNECT_BUDGET_S)
+        got["took"] = time.perf_counter() - start
+
+    thread = threading.Thread(target=run)
+    thread.start()
+    yield got, thread
+    thread.join()
+
+
+def test_a_cluster_that_does_not_answer_is_one_line_within_the_bounded_connect(unanswered):
+    got, thread = unanswered
+    thread.join()
+    done, address = got["done"], got["address"]
+    assert done.returncode == 2 and len(done.stderr.strip().splitlines()) == 1, done.stderr
+    assert f"--ray {address}: cannot connect" in done.stderr, done.stderr
+    # bounded: Ray's own default is 20 attempts of 41 s; 3 times the budget leaves room for a loaded machine
+    assert got["took"] < 3 * cluster.CONNECT_BUDGET_S, got["took"]
+    assert not got["out"].exists()
+
+
+@pytest.fixture
+def running_cluster(tmp_path):
+    """A Ray cluster of this machine alone (`ray start --head --block`), stopped by its process."""
+    port = _free_port()
+    ray_cli = Path(sys.executable).with_name("ray")
+    proc = subprocess.Popen([str(ray_cli), "start", "--head", "--port", str(port), "--num-cpus", "2",
+                             "--include-dashboard", "false", "--object-store-memory",
+                             str(cluster.OBJECT_STORE_BYTES), "--block"],
+                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    try:
+        for line in proc.stdout:  # ends when it is up (or when it exits)
+            if "--block" in line:
+                break
+        if proc.poll() is not None:
+            pytest.fail(f"ray start exited with {proc.returncode}")
+        yield f"127.0.0.1:{port}", proc
+    finally:
+        proc.terminate()  # --block: it stops the cluster's processes and then itself
+        proc.wait(timeout=60)
+
+
+def test_a_running_cluster_gives_the_same_table_and_keeps_running(capsys, tmp_path, pool, running_cluster):
+    address, proc = running_cluster
+    code, _, err = _run(capsys, "reproduce", *ARGS, "--ray", address, "--out", str(tmp_path))
+    assert code == 0, err
+    _same_runs(pool, _files(tmp_path))
+    assert proc.poll() is None  # the driver left the cluster running
