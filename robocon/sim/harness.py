@@ -11,10 +11,22 @@ or straight on a port::
     h.sample("encoders", (10, 1, 10, 1))           # the encoder board counts
     h.run_loop()                                   # one pass of the superloop
     h.firmware.angle, h.regs.T0IR, h.sent(link="nav_ssp")
+
+A peer that is the master of an SPI link the board is a slave of plays its part with
+``master_spi`` (the nav board clocking its frame into the main board), and a peer on an
+RS-485 bus answers with ``send_rs485`` (its driver enabled around the characters)::
+
+    h = BoardHarness("main")
+    h.set_wire("data_ready", 1)                    # the nav board raises EINT0
+    got = h.master_spi("nav_ssp", "main", nav_frame.encode(0, 0, 0))
+    got.miso                                       # what the main board had loaded, as the nav got it
 """
+
+from typing import NamedTuple
 
 from robocon.bus.records import CFG, LOAD, RS485, SPI, UART, WIRE, Record
 from robocon.bus.serial_line import frame_time_ns
+from robocon.bus.spi import SpiMasterEndpoint
 from robocon.sim import wiring as wiring_mod
 from robocon.sim.host import BoardHost
 from robocon.sim.playback import PlaybackNode, PlaybackWorld, solo_hub
@@ -23,6 +35,14 @@ from robocon.units import MS, US, S
 
 class HarnessError(AssertionError):
     pass
+
+
+class SpiExchange(NamedTuple):
+    """What ``BoardHarness.master_spi`` clocked: MISO as the master got it, word by word, and the
+    time the last select rose (the exchange's end)."""
+
+    miso: list
+    end_ns: int
 
 
 class BoardHarness:
@@ -38,6 +58,8 @@ class BoardHarness:
         self.records: list[Record] = []
         self._world = PlaybackWorld()
         self.hub, self.peers = solo_hub(self.host, self.wiring, seed, None, quantum_us * US, self._world, self)
+        # SPI link -> [a scripted master's endpoint, records looked at for its slaves' loads, its clock, its records]
+        self._masters: dict[str, list] = {}
 
     # -- the capture side of the hub: keep everything ----------------------------
     def write_many(self, records) -> None:
@@ -97,6 +119,113 @@ class BoardHarness:
         step = frame_time_ns(baud, lcr)
         for i, value in enumerate(data):
             peer.add(Record(t + i * step, kind, link, node, 0, (value, baud, lcr)))
+
+    def send_rs485(self, link: str, node: str, data: bytes, t_ns: int | None = None, baud: int = 115200,
+                   lcr: int = 0x03) -> int:
+        """A peer on an RS-485 link answers: its driver enabled (DE) at ``t_ns``, ``data`` back to back
+        from then at ``baud``, DE dropped when the last stop bit has gone (as a node's C does after
+        TXC). Returns that time."""
+        t = self._at(t_ns)
+        peer = self._peer(node)
+        peer.add(Record(t, WIRE, link, node, 0, (1, "de")))
+        self.send_serial(link, node, data, t_ns=t, baud=baud, lcr=lcr, kind=RS485)
+        end = t + len(data) * frame_time_ns(baud, lcr)
+        peer.add(Record(end, WIRE, link, node, 0, (0, "de")))
+        return end
+
+    def master_spi(self, link: str, slave: str, words, t_ns: int | None = None, *, each: bool = False,
+                   bits: int = 16, mode: int = 0, gap_ns: int | None = None) -> SpiExchange:
+        """A peer that is the master of SPI ``link`` clocks ``words`` to ``slave`` (this board, or
+        another slave of the link), starting at ``t_ns``, at the link's ``hz``.
+
+        The master's own records are queued, as its endpoint (bus/spi.py) and its select pin would
+        make them: the ``ssel_<slave>`` WIRE edge low, one SPI frame record a word, the edge high
+        after the last. Words go back to back under one select, or with ``each`` every word under
+        its own select, high ``gap_ns`` between (default one SCK period: a PL022 slave with
+        CPHA = 0 loads its shift register only when its select falls). The link then delivers each
+        frame to the slave with its ``first`` flag, as in a match.
+
+        MISO is worked out by the real master endpoint (``SpiMasterEndpoint``, its remote slave's
+        proxy) from what the slaves announced (their ``load`` and ``cfg`` records), each counted
+        from the time it would have reached the master: a quantum after it was sent. Loads the board
+        has not made yet cannot be known, so every frame must start within the quantum the hub is
+        at (``t_ns`` from ``now``, before ``now + quantum``). Returns MISO and the end time."""
+        t = self._at(t_ns)
+        q = self.hub.quantum
+        if t < self.hub.now:
+            raise HarnessError(f"master_spi at {t} ns: the hub is already at {self.hub.now} ns")
+        spec = self._link(link)
+        if spec["kind"] != "spi":
+            raise HarnessError(f"{link!r} is not an SPI link")
+        master = spec["master"].partition(":")[0]
+        if master == self.board:
+            raise HarnessError(f"{self.board} is the master of {link}: it clocks its own frames")
+        frame_ns = round(bits * S / spec["hz"])
+        gap = -(-S // spec["hz"]) if gap_ns is None else gap_ns
+        words = list(words)
+        starts, ends = [], []
+        at = t
+        for i in range(len(words)):
+            if each and i:
+                at += gap
+            starts.append(at)
+            at += frame_ns
+            ends.append(at)
+        if starts and starts[-1] >= self.hub.now + q:
+            raise HarnessError(f"master_spi: a frame at {starts[-1]} ns is past this quantum (ends "
+                               f"{self.hub.now + q} ns): the slave's loads by then are not known yet")
+        endpoint, clock, out = self._master_endpoint(link, spec, master)
+        line = f"ssel_{slave}"
+        miso = []
+
+        def select(level, when):
+            clock[0] = when
+            endpoint.ssel_changed(slave, level)
+            out.append(Record(when, WIRE, link, master, 0, (level, line)))
+
+        for i, (w, start) in enumerate(zip(words, starts)):
+            if each or i == 0:
+                select(0, start)
+            self._feed_master(link, endpoint, start - q)
+            clock[0] = start
+            miso.append(endpoint.transfer(w, bits, mode, spec["hz"]))
+            if each or i == len(words) - 1:
+                select(1, ends[i])
+        peer = self._peer(master)
+        for rec in out:
+            peer.add(rec)
+        out.clear()
+        return SpiExchange(miso, ends[-1] if ends else t)
+
+    def _master_endpoint(self, link: str, spec: dict, master: str):
+        """The scripted master's endpoint of ``link`` (made at its first exchange, every select high),
+        the clock its records are stamped by, and the list its records go to."""
+        entry = self._masters.get(link)
+        if entry is None:
+            clock, out = [0], []
+            endpoint = SpiMasterEndpoint(link, master, emit=out.append, now=lambda: clock[0],
+                                         ssel_level=lambda _slave: 1, hz=spec["hz"])
+            for s in spec["slaves"]:
+                if not s.get("local"):
+                    endpoint.add_remote_slave(s["name"])
+            entry = self._masters[link] = [endpoint, 0, clock, out]
+        return entry[0], entry[2], entry[3]
+
+    def _feed_master(self, link: str, endpoint, sent_before: int) -> None:
+        """The slaves' announcements (``load``, ``cfg``) made before ``sent_before`` to the scripted
+        master's proxies of them, in order, each once: a frame at t sees those made before t - quantum,
+        as the master's process would have had them delivered."""
+        entry = self._masters[link]
+        records, i = self.records, entry[1]
+        while i < len(records):
+            r = records[i]
+            if r.kind == SPI and r.link == link and r.flags & (LOAD | CFG) and r.src != endpoint.master:
+                if r.t_ns >= sent_before:
+                    break
+                payload = ("load", r.payload[1]) if r.flags & LOAD else ("cfg", r.payload[3], r.payload[4])
+                endpoint.on_remote(r.payload[2], payload)
+            i += 1
+        entry[1] = i
 
     # -- reading -------------------------------------------------------------------
     def sent(self, link: str | None = None, kind: int | None = None, flags: int | None = None) -> list[Record]:
