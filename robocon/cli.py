@@ -170,7 +170,7 @@ def _cmd_match(args) -> int:
     files = ", ".join(str(Path(args.out) / name) for name in [*summary["outputs"].values(), SUMMARY_NAME])
     paced = ""
     if "pacing" in summary:
-        paced = f", paced to the wall clock (at worst {summary['pacing']['worst_lag_s']:g} s behind it)"
+        paced = f", paced to the wall clock, at worst {summary['pacing']['worst_lag_s']:g} s behind it"
     print(
         f"match done: {summary['duration_s']:g} s virtual in {summary['wall_s']:g} s wall "
         f"({summary['realtime_factor']}x real time{paced}); final pose true {pose}, estimated {est}; "

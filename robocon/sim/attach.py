@@ -31,9 +31,14 @@ node is paced (``Pacer``): after each quantum the hub waits until the wall clock
 reached the quantum's end, so virtual time is never ahead of wall time. When the
 simulation cannot keep up, virtual time falls behind: the pacer says so once, with the
 figures, and the summary keeps the worst lag. With bus/serial_port.py this is the one
-place a match reads the wall clock (``time.monotonic``, which never jumps), and only with
-an attached port; nothing else in the match reads it, and the capture records what
-happened, so its replay is deterministic.
+place the wall clock (``time.monotonic``, which never jumps) decides anything in a match,
+and only with an attached port (the hub's watchdog and the summary's ``wall_s`` read it
+too, and decide nothing the match computes); the capture records what happened, so its
+replay is deterministic.
+
+A port that fails (a socket closed, an adapter pulled out) stops the match as a dying
+board does, once the bytes it gave before have gone out on the line: they are the
+program's last words, and the capture keeps them.
 """
 
 import time
@@ -80,7 +85,8 @@ def attachable(wiring: dict, node: str) -> str:
     other = [link for link in links if link["kind"] != "uart"]
     if other:
         kinds = ", ".join(sorted({link["kind"] for link in other}))
-        raise AttachError(f"--attach {node}: it is on {kinds} links too; only a board on UART links alone can be "
+        too = " too" if len(other) < len(links) else ""
+        raise AttachError(f"--attach {node}: it is on {kinds} links{too}; only a board on UART links alone can be "
                           f"attached (RS-485 and SPI nodes are out of scope: a port carries no driver enable or "
                           f"clock; {can})")
     if len(links) != 1:
@@ -98,38 +104,55 @@ class AttachedNode:
     #: bytes taken from the port in one quantum at most (a flood waits for the next quantum)
     READ_MAX = 1 << 16
 
+    #: a backlog of this much line time means the program sends faster than the line's baud
+    BACKLOG_WARN_NS = S
+
     def __init__(self, name: str, link: str, port_end: str, port, quantum_ns: int,
-                 baud: int = vision.BAUD, lcr: int = LCR_8N1):
+                 baud: int = vision.BAUD, lcr: int = LCR_8N1, say=None):
         self.name, self.link, self.port_end = name, link, port_end
         self.port = port
         self.quantum = quantum_ns
         self.baud, self.lcr = baud, lcr
         self.frame = frame_time_ns(baud, lcr)
+        self.say = say
         self._waiting: deque = deque()  # bytes read from the port, not yet on the line
         self._line_free = 0  # when the node's transmitter is free for its next character (ns)
         self._announced = False
+        self._failed = None  # why the port failed: the match stops once what it gave is on the line
+        self._warned = False
         self.bytes_in = self.bytes_out = 0
+
+    def fds(self) -> list[int]:
+        """The port's file descriptors, which a board process forked after it must not hold."""
+        try:
+            fd = self.port.fileno()
+        except (AttributeError, OSError, ValueError):  # loop:// has none (io.UnsupportedOperation)
+            return []
+        return [fd] if isinstance(fd, int) and fd >= 0 else []
 
     def run(self, t1: int, deliveries) -> tuple[list, int]:
         t0 = t1 - self.quantum
+        waiting = self._waiting
+        if self._failed is not None and not waiting:  # what the port gave before it failed is on the line
+            raise BoardFault(self.name, t0, self._failed, kind=DIED)
         out = []
         if not self._announced:
             out.append(Record(0, UART, self.link, self.name, CFG, (0, self.baud, self.lcr)))
             self._announced = True
-        try:
-            sent = bytes(payload[1] & 0xFF for _t, _port, payload in deliveries if payload[0] == "rx")
-            if sent:
-                self.port.write(sent)
-                self.bytes_out += len(sent)
-            data = b""
-            while len(data) < self.READ_MAX:  # some handlers (socket://) hand out a byte a read
-                chunk = self.port.read(0)
-                if not chunk:
-                    break
-                data += chunk
-        except PortError as exc:
-            raise BoardFault(self.name, t0, f"attached port {str(exc).removeprefix('--port ')}", kind=DIED) from None
-        waiting = self._waiting
+        data = b""
+        if self._failed is None:
+            try:
+                sent = bytes(payload[1] & 0xFF for _t, _port, payload in deliveries if payload[0] == "rx")
+                if sent:
+                    self.port.write(sent)
+                    self.bytes_out += len(sent)
+                while len(data) < self.READ_MAX:  # some handlers (socket://) hand out a byte a read
+                    chunk = self.port.read(0)
+                    if not chunk:
+                        break
+                    data += chunk
+            except PortError as exc:
+                self._failed = f"attached port {port_error_detail(exc)}"
         if data:
             waiting.extend(data)
             self.bytes_in += len(data)
@@ -139,6 +162,12 @@ class AttachedNode:
                 out.append(Record(t, UART, link, name, 0, (waiting.popleft(), *fmt)))
                 t += frame
             self._line_free = t
+            if len(waiting) * frame > self.BACKLOG_WARN_NS and not self._warned:
+                self._warned = True
+                if self.say is not None:
+                    self.say(f"warning: the program on {self.port_end} sends faster than the line's {self.baud} baud: "
+                             f"{len(waiting)} bytes wait, {len(waiting) * frame / S:.1f} s of line time; they go "
+                             "out as the line allows, stamped later than they came")
         return out, t1  # looked at every quantum: bytes may arrive at any time
 
     def take_trace(self):
@@ -155,20 +184,31 @@ class AttachedNode:
             self.port = None
 
 
+def port_error_detail(exc: PortError) -> str:
+    """A PortError's message without its ``--port `` prefix (bus/serial_port.py words them
+    ``--port NAME: why``): ``NAME: why``."""
+    return str(exc).removeprefix("--port ")
+
+
 def open_attached(name: str, wiring: dict, port_name: str, quantum_ns: int, say=None) -> AttachedNode:
-    """Open ``port_name`` for node ``name`` and say where it is; AttachError if the node cannot be
-    attached (``attachable``) or the port cannot be opened. A pty's program is waited for by the
-    match, when it starts (``port.wait_for_peer``)."""
+    """Open ``port_name`` for node ``name``; AttachError if the node cannot be attached
+    (``attachable``) or the port cannot be opened. The match says where it is and, for a pty,
+    waits for its program when it starts (``announce``, ``port.wait_for_peer``)."""
     link = attachable(wiring, name)
     try:
         port = open_port(port_name, vision.BAUD, LCR_8N1)
-    except PortError as exc:  # "--port NAME: why"
-        raise AttachError(f"--attach {name}={port_name}: {str(exc).partition(': ')[2]}") from None
-    shown = getattr(port, "slave_path", port_name)
+    except PortError as exc:
+        why = port_error_detail(exc).removeprefix(f"{port_name}: ")
+        raise AttachError(f"--attach {name}={port_name}: {why}") from None
+    return AttachedNode(name, link, getattr(port, "slave_path", port_name), port, quantum_ns, say=say)
+
+
+def announce(node: AttachedNode, duration_s: float, say) -> None:
+    """The line a user needs first: where the node is, what it gets, and that the match is paced."""
     if say is not None:
-        say(f"{name} is attached to {shown}: the program there speaks for it on link {link} at "
-            f"{vision.BAUD} baud 8N1 (it gets no camera frames: `robocon vision` renders the robot's view)")
-    return AttachedNode(name, link, shown, port, quantum_ns)
+        say(f"{node.name} is attached to {node.port_end}: the program there speaks for it on link {node.link} at "
+            f"{node.baud} baud 8N1 and gets no camera frames (`robocon vision` renders the robot's view); the "
+            f"match runs paced to the wall clock, its {duration_s:g} virtual s in at least as many real ones")
 
 
 class Pacer:

@@ -23,6 +23,7 @@ import hashlib
 import importlib
 import json
 import re
+import signal
 import time
 from contextlib import contextmanager
 from dataclasses import dataclass, field
@@ -341,19 +342,22 @@ class Match:
         if cfg.attach:
             header["attached"] = dict(cfg.attach)
         self.header = header
-        self.attached = {}  # board -> its AttachedNode, the port open (a pty waits for its program in start())
+        # ports are inputs: opened before anything is written (a pty waits for its program in start())
+        self.attached = {}  # board -> its AttachedNode
         try:
             for name, port in sorted(cfg.attach.items()):
                 self.attached[name] = attach.open_attached(name, self.wiring, port, self.quantum, notice)
-        except attach.AttachError as exc:
+            if prepare is not None:  # every input is valid: nothing was written before this
+                prepare()
+            if sink is None:
+                with _writing(capture_path):
+                    sink = CaptureWriter(capture_path, header)
+        except BaseException as exc:
             for node in self.attached.values():
                 node.close()
-            raise ConfigError(str(exc)) from None
-        if prepare is not None:  # every input is valid: nothing was written before this
-            prepare()
-        if sink is None:
-            with _writing(capture_path):
-                sink = CaptureWriter(capture_path, header)
+            if isinstance(exc, attach.AttachError):
+                raise ConfigError(str(exc)) from None
+            raise
         self.capture = sink
         self.watchdog = None
         self.boards = []
@@ -377,6 +381,7 @@ class Match:
                 continue
             if name in self.attached:
                 host = self.attached[name]
+                attach.announce(host, cfg.duration_s, self.notice)
                 host.port.wait_for_peer(self.notice)
                 self.boards.append(LocalNode(name, host))
                 continue
@@ -388,7 +393,8 @@ class Match:
                     raise firmware_error(name, 0, exc) from None
                 self.boards.append(LocalNode(name, host, self.watchdog))
             else:
-                self.boards.append(start_remote(name, make, cfg.watchdog_s, self.boards))
+                ports = [fd for host in self.attached.values() for fd in host.fds()]
+                self.boards.append(start_remote(name, make, cfg.watchdog_s, self.boards, ports))
         for node in self.boards:
             if node.remote:
                 node.wait_ready()
@@ -520,9 +526,13 @@ def run_match(cfg: MatchConfig, progress=None, notice=None) -> dict:
         log.close()
         _failed_at_start(match, exc, out)
         raise
-    except BaseException:  # Ctrl-C while an attached pty waits for its program
+    except BaseException as exc:  # Ctrl-C or SIGTERM while an attached pty waits for its program
         log.close()
-        match.close({"reason": "error", "t_ns": 0})
+        if isinstance(exc, KeyboardInterrupt):
+            signum = getattr(exc, "signum", signal.SIGINT)
+            match.close({"reason": "stopped", "t_ns": 0, "signal": signal.Signals(signum).name, "clean": True})
+        else:
+            match.close({"reason": "error", "t_ns": 0})
         raise
     pacer = attach.Pacer(notice) if cfg.attach else None
     try:

@@ -380,13 +380,14 @@ def _name_process(name: str) -> None:
         pass
 
 
-def start_remote(name: str, make_host, watchdog_s: float, others: list) -> RemoteNode:
-    """Fork a process for board ``name``; ``make_host()`` builds its BoardHost there."""
+def start_remote(name: str, make_host, watchdog_s: float, others: list, close_fds=()) -> RemoteNode:
+    """Fork a process for board ``name``; ``make_host()`` builds its BoardHost there. ``close_fds``:
+    more of the hub's descriptors the child must not hold (an attached node's port: sim/attach.py)."""
     ctx = multiprocessing.get_context("fork")
     down_r, down_w = os.pipe()  # hub -> board
     up_r, up_w = os.pipe()  # board -> hub
     # the child closes the hub's ends of its own pipes and every other board's
-    inherited = [down_w, up_r] + [fd for n in others for fd in (n.channel.rfd, n.channel.wfd)]
+    inherited = [down_w, up_r, *close_fds] + [fd for n in others for fd in (n.channel.rfd, n.channel.wfd)]
     process = ctx.Process(
         target=_board_process,
         args=(name, Channel(down_r, up_w), inherited, make_host),

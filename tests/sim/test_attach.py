@@ -7,15 +7,20 @@ wall time: the pacing's figures are the summary's, checked only for being report
 other threads have generous limits that only keep a broken run from hanging.
 """
 
+import os
 import re
+import signal
 import socket
+import subprocess
+import sys
 import threading
+from pathlib import Path
 
 import pytest
 import serial
 
 from robocon.bus.capture import CaptureReader
-from robocon.bus.records import CFG, NOTE, SENSOR, UART, Record
+from robocon.bus.records import CFG, UART, Record
 from robocon.bus.serial_line import LCR_8N1
 from robocon.cli import main as cli_main
 from robocon.protocols import vision
@@ -26,6 +31,7 @@ from robocon.sim.replay import replay
 from robocon.units import MS, S
 
 HANG = 30  # s: only a broken run waits this long
+BIN = Path(sys.executable).parent
 # 115200 8N1: a start bit, 8 data bits and a stop bit, 10 bits of 1/115200 s each
 CHAR_NS = round(10 * S / 115_200)
 BLOCK, LINES, OBSTACLES = (1234, -56), 3, [(2000, 100), (2500, -300)]
@@ -76,7 +82,9 @@ def _check_match(out, summary, program):
     assert main["mode"] is True
     assert main["packets"] >= program.sent - 3  # the last one or two may still be on the line at the end
     assert main["last"] == {"block": list(BLOCK), "lines": LINES, "obstacles": [list(o) for o in OBSTACLES]}
-    assert summary["pacing"]["worst_lag_s"] >= 0 and "attached" in summary
+    # paced: virtual time never ahead of the wall clock, so the loop took at least the match's length
+    assert summary["wall_s"] - summary["startup_s"] >= summary["duration_s"]
+    assert set(summary["pacing"]) == {"worst_lag_s", "fell_behind"} and set(summary["attached"]) == {"vision"}
     recs = _vision_bytes(out / "capture.rbcap")
     assert recs[0] == Record(0, UART, "vision", "vision", CFG, (0, vision.BAUD, LCR_8N1))
     chars = [rec for rec in recs if not rec.flags]
@@ -89,8 +97,10 @@ def _check_match(out, summary, program):
     # a packet written at once leaves back to back, a character time apart (the line's baud)
     first = chars[: len(PACKET)]
     assert [b.t_ns - a.t_ns for a, b in zip(first, first[1:])] == [CHAR_NS] * (len(PACKET) - 1)
-    # no camera frames reach an attached laptop's records, and nothing of its own simulated program
-    assert all(rec.kind == UART for rec in recs)
+    # nothing of the simulated laptop's program: the node drove only its UART, and only bytes that came in
+    assert not [rec for rec in CaptureReader(out / "capture.rbcap")
+                if rec.src == "vision" and rec.link not in ("vision", "world")]
+    assert len(chars) <= got
 
 
 @pytest.mark.parametrize("mode", ["inprocess", "multiprocess"])
@@ -188,6 +198,18 @@ def test_a_burst_goes_out_back_to_back_and_what_falls_past_the_quantum_waits():
     recs, _ = node.run(3 * q, [])  # a byte seen in a later quantum starts at that quantum's start
     assert [(r.t_ns, r.payload[0]) for r in recs] == [(2 * q, 0xAA)]
     assert node.report()["bytes_in"] == 16 and node.report()["bytes_out"] == 1
+    assert node.fds() == []  # the fake has no file descriptor, as loop:// has none
+
+
+def test_a_program_faster_than_the_line_is_said_once():
+    """12 000 bytes at once are 12 000 x 86.8 us = 1.04 s of line time at 115200 8N1: over the 1 s
+    the node warns at, once; they go out a character time apart whatever the program did."""
+    said = []
+    node = AttachedNode("vision", "vision", "fake", _FakePort([bytes(12_000)]), 1 * MS, say=said.append)
+    node.run(1 * MS, [])
+    node.run(2 * MS, [])
+    assert len(said) == 1 and "sends faster than the line's 115200 baud" in said[0] and "1.0 s of line time" in said[0]
+    assert node.report()["waiting"] == 12_000 - 24  # two quanta: 12 characters each
 
 
 def test_the_pacer_holds_virtual_time_behind_the_wall_clock_and_says_once_when_it_falls_behind():
@@ -240,9 +262,48 @@ def test_the_attached_board_alone_is_not_replayed(tmp_path, capsys):
     err = capsys.readouterr().err
     assert "was attached to loop://" in err and err.count("\n") == 1
     # nothing came on loop:// (the main board sends nothing): no character of the laptop's in the capture
-    recs = _vision_bytes(tmp_path / "capture.rbcap")
-    assert [r.flags for r in recs] == [CFG]
-    assert not any(r.kind == SENSOR or r.flags & NOTE for r in recs)
+    assert [r.flags for r in _vision_bytes(tmp_path / "capture.rbcap")] == [CFG]
+
+
+def test_a_header_whose_attached_names_no_board_is_refused(tmp_path, capsys):
+    from robocon.bus.capture import CaptureWriter
+
+    cfg = MatchConfig(duration_s=0.05, mode="inprocess", out=str(tmp_path), scenario="still")
+    run_match(cfg)
+    reader = CaptureReader(tmp_path / "capture.rbcap")
+    header = dict(reader.header, attached={"laptop": "pty"})
+    with CaptureWriter(tmp_path / "bad.rbcap", header) as w:
+        w.write_many(list(reader))
+    assert cli_main(["replay", str(tmp_path / "bad.rbcap")]) == 2
+    err = capsys.readouterr().err
+    assert "attached is not a table of the recorded wiring's boards" in err and err.count("\n") == 1
+
+
+def test_ctrl_c_while_the_match_waits_for_the_ptys_program_is_a_clean_stop(tmp_path):
+    """Nobody opens the pty: the match waits (saying so); SIGINT stops it, exit 130, one line, the
+    capture closed as stopped at 0, no board process left."""
+    out = tmp_path / "out"
+    proc = subprocess.Popen([str(BIN / "robocon"), "match", "--attach", "vision=pty", "--duration", "5",
+                             "--mode", "multiprocess", "--scenario", "still", "--no-progress", "--out", str(out)],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True)
+    try:
+        lines = []
+        while not any("waiting for a program to open" in line for line in lines):
+            line = proc.stderr.readline()
+            assert line, f"the match ended without waiting: {lines}"
+            lines.append(line)
+        proc.send_signal(signal.SIGINT)
+        code = proc.wait(HANG)
+        rest = proc.stderr.read()
+    finally:
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGKILL)
+            proc.wait()
+    assert code == 130 and rest.strip().splitlines() == ["robocon: interrupted by SIGINT"]
+    end = CaptureReader(out / "capture.rbcap").read_end()
+    assert end["reason"] == "stopped" and end["signal"] == "SIGINT" and end["t_ns"] == 0
+    with pytest.raises(ProcessLookupError):
+        os.killpg(proc.pid, 0)  # the board processes went with it
 
 
 def test_a_port_that_fails_stops_the_match_as_a_dying_board_with_the_capture_kept(tmp_path, capsys):
@@ -250,11 +311,11 @@ def test_a_port_that_fails_stops_the_match_as_a_dying_board_with_the_capture_kep
     port = server.getsockname()[1]
     closed = threading.Event()
 
-    def serve():  # one packet, then the program goes away
+    def serve():  # one packet, then the program goes away at once
         server.settimeout(HANG)
         conn, _ = server.accept()
+        closed.wait(0.2)  # pyserial's socket:// empties its input when it opens: what came before is lost
         conn.sendall(PACKET)
-        closed.wait(0.3)
         conn.close()
 
     thread = threading.Thread(target=serve, daemon=True)
@@ -270,4 +331,5 @@ def test_a_port_that_fails_stops_the_match_as_a_dying_board_with_the_capture_kep
     end = CaptureReader(out / "capture.rbcap").read_end()
     assert end["reason"] == "board_failure" and end["board"] == "vision" and end["kind"] == "died"
     assert end["t_ns"] < 20 * S and (out / "fault.log").exists()
+    # the program's last words reach the capture (and the main board) before the match stops
     assert bytes(r.payload[0] for r in _vision_bytes(out / "capture.rbcap") if not r.flags) == PACKET
