@@ -22,6 +22,7 @@ there would never drive).
 
 import os
 import shutil
+import signal
 import time
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass
@@ -110,6 +111,7 @@ def plan(exp: exps.Experiment, runs: int, seed: int, out, sets: dict | None = No
 def run_task(task: Task) -> dict:
     """Run one match and measure its world log (in a pool worker)."""
     from robocon.bus.capture import CaptureReader
+    from robocon.sim.hub import Stopped
     from robocon.sim.match import MatchConfig, run_match
     from robocon.sim.nodes import BoardFault
     from robocon.sim.worldlog import WORLDLOG_NAME
@@ -118,9 +120,12 @@ def run_task(task: Task) -> dict:
     cfg = MatchConfig(seed=task.seed, duration_s=task.duration_s, mode="inprocess", out=task.out,
                       settings=dict(task.settings), scenario=task.scenario)
     result = {"group": task.group, "run": task.index + 1, "seed": task.seed, "measure": None, "error": None}
+    if _stopped is not None and _stopped.is_set():
+        result["error"] = "not run: the campaign was stopped"
+        return result
     try:
         summary = run_match(cfg)
-    except BoardFault as exc:
+    except (BoardFault, Stopped) as exc:  # a stopped run keeps its folder, as a stopped match does
         result["error"] = str(exc)
         return result
     rom = CaptureReader(Path(task.out) / "capture.rbcap").header["rom"]["main"]
@@ -145,14 +150,35 @@ def _clear_runs(out, name: str) -> None:
     shutil.rmtree(runs)
 
 
+_stopped = None  # in a pool worker: the campaign's "stopped" event (execute); a run not begun is skipped
+
+
+def _worker_start(stopped) -> None:
+    """A pool worker leaves SIGINT and SIGTERM to the campaign's process: a Ctrl-C reaches the
+    whole process group, and a worker waiting for its next run would die of it with a traceback.
+    A run in progress still stops on one, at a quantum boundary, its files kept: its hub takes
+    both signals while it runs (sim/hub.py), and ``run_task`` returns the stop as the run's error."""
+    global _stopped
+    _stopped = stopped
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGTERM, signal.SIG_IGN)
+
+
 def execute(tasks: list[Task], workers: int, progress: bool = True) -> list[dict]:
-    """Run the tasks on ``workers`` processes; the results in the tasks' order."""
+    """Run the tasks on ``workers`` processes; the results in the tasks' order. Interrupted, it
+    cancels the runs not begun and re-raises once the runs in progress have ended: a Ctrl-C
+    reaches the whole process group, so they stop too, at a quantum boundary, each keeping its
+    folder (a signal to this process alone lets them run to their end; forwarding it would be a
+    second signal to a run that had its own, which stops a match at once, not cleanly)."""
     from robocon.sim.progress import ProgressBar
     from robocon.units import S
 
     results = [None] * len(tasks)
     total_s = sum(t.duration_s for t in tasks)
-    with ProcessPoolExecutor(max_workers=min(workers, len(tasks)), mp_context=get_context("fork")) as pool:
+    context = get_context("fork")
+    stopped = context.Event()  # set when interrupted: the runs already handed to a worker are skipped
+    with ProcessPoolExecutor(max_workers=min(workers, len(tasks)), mp_context=context,
+                             initializer=_worker_start, initargs=(stopped,)) as pool:
         futures = {pool.submit(run_task, t): n for n, t in enumerate(tasks)}
         try:
             with ProgressBar(total_s, enabled=progress) as bar:
@@ -165,6 +191,7 @@ def execute(tasks: list[Task], workers: int, progress: bool = True) -> list[dict
                     if results[n]["error"]:
                         bar.say(f"{tasks[n].out}: {results[n]['error']}")
         except BaseException:
+            stopped.set()
             pool.shutdown(wait=True, cancel_futures=True)
             raise
     return results

@@ -48,6 +48,9 @@ class Stopped(KeyboardInterrupt):
         self.signal_name = signal.Signals(signum).name
         super().__init__(f"stopped by {self.signal_name} at {fmt_time(t_ns)}")
 
+    def __reduce__(self):  # rebuilt from its own arguments where it crosses a process pool
+        return type(self), (self.signum, self.t_ns, self.clean)
+
 
 class Hub:
     def __init__(self, boards, devices, links, world, capture, quantum_ns: int):

@@ -403,3 +403,66 @@ def test_the_rates_and_scores_tables_schema(name, sets, tmp_path):
         ours = row["robocon"]
         assert ours["trials"] == 1 and ours["success"] + sum(ours["failures"].values()) == 1
         assert ours["thesis_interval_95"][0] <= ours["thesis_interval_95"][1] <= 1
+
+
+# -- a campaign stopped by a signal --------------------------------------------------------------
+
+def _campaign(out, ignore_sigint: bool = False):
+    """`robocon reproduce gyro-drift`, 2 runs on 2 workers of about 9 virtual s each, in a process
+    group of its own; with ``ignore_sigint`` started as a script's background job is (SIGINT ignored)."""
+    import signal
+    import subprocess
+    import sys
+
+    bin_dir = Path(sys.executable).parent
+    argv = [str(bin_dir / "robocon"), "reproduce", "gyro-drift", "--runs", "2", "--workers", "2", "--out", str(out),
+            "--no-progress", "--duration-scale", "0.05", *[a for k, v in QUICK.items() for a in ("--set", f"{k}={v}")]]
+    pre = (lambda: signal.signal(signal.SIGINT, signal.SIG_IGN)) if ignore_sigint else None
+    return subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            start_new_session=True, preexec_fn=pre)
+
+
+def _when_both_runs_drive(out, proc):
+    """Wait (virtual time is the runs' own; this only waits for the processes) until both runs'
+    world logs have grown past their set-up, so that each is inside its hub's loop."""
+    import time
+
+    logs = [out / "gyro-drift" / "runs" / "still" / f"{i:02d}" / "world.jsonl" for i in (1, 2)]
+    give_up = time.monotonic() + 60
+    while not all(p.exists() and p.stat().st_size > 40_000 for p in logs):
+        assert proc.poll() is None and time.monotonic() < give_up, "the runs never got going"
+        time.sleep(0.05)
+
+
+@pytest.mark.parametrize("signame, ignore_sigint", [("SIGINT", False), ("SIGTERM", False), ("SIGINT", True)])
+def test_ctrl_c_stops_a_campaign_in_one_line_and_every_run_keeps_its_folder(tmp_path, signame, ignore_sigint):
+    """A Ctrl-C reaches the whole process group. The campaign stops, exit 130, one line, no worker's
+    traceback; each run stops at a quantum boundary with its capture, world log and summary, as a
+    stopped match does. Started with SIGINT ignored (a script's background job), only the runs
+    stop: they are the table's failed runs, and the campaign ends with its report and exit 3, as
+    when a board fails (before: the pool broke on the stop it could not unpickle, a traceback)."""
+    import os
+    import signal
+
+    out = tmp_path / "out"
+    proc = _campaign(out, ignore_sigint)
+    try:
+        _when_both_runs_drive(out, proc)
+        os.killpg(proc.pid, signal.Signals[signame])
+        _, err = proc.communicate(timeout=120)
+    finally:
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGKILL)
+            proc.wait()
+    assert "Traceback" not in err, err
+    for i in (1, 2):
+        run = out / "gyro-drift" / "runs" / "still" / f"{i:02d}"
+        summary = json.loads((run / "summary.json").read_text())
+        assert summary["stopped"]["signal"] == signame and (run / "capture.rbcap").exists()
+    if ignore_sigint:  # the report is written; its runs failed, as a board's failure would (exit 3)
+        assert proc.returncode == 3 and "robocon: 2 runs failed, first still run 1: stopped by SIGINT" in err
+        report = json.loads((out / "gyro-drift.json").read_text())
+        assert len(report["failed"]) == 2 and all("stopped by SIGINT" in f["error"] for f in report["failed"])
+    else:
+        assert proc.returncode == 128 + signal.Signals[signame] and err.strip().splitlines() == [
+            f"robocon: interrupted by {signame}"]
