@@ -113,7 +113,8 @@ def _add_match(sub):
     p.add_argument("--attach", action="append", default=[], metavar="NODE=PORT",
                    help="put what is on a serial port in a simulated board's place: the vision laptop "
                         "(vision=PORT; a board on UART links alone: RS-485 and SPI nodes are out of scope); PORT "
-                        "is pty (a new pseudo-terminal, its path printed; the match waits for a program to open "
+                        "is pty (a new pseudo-terminal, its path printed alone as the first line; the match waits "
+                        "for a program to open "
                         "it), a device such as /dev/ttyUSB0 or a pyserial URL (socket://HOST:PORT, rfc2217://, "
                         "loop://). The match then runs paced to the wall clock; the program gets no camera "
                         "frames (`robocon vision` renders them); the capture replays without it (docs/CAPTURE.md)")
@@ -163,7 +164,8 @@ def _cmd_match(args) -> int:
         cfg.duration_s = whole_match_s(cfg)
     cfg.check()
     with ProgressBar(cfg.duration_s, enabled=not args.no_progress) as bar:
-        summary = run_match(cfg, progress=bar.update if bar.shown else None, notice=bar.say)  # none hidden: a call a quantum saved
+        summary = run_match(cfg, progress=bar.update if bar.shown else None, notice=bar.say,  # none hidden: a call a quantum saved
+                            pty_path=lambda path: print(path, flush=True))  # alone on a line, as capture play prints it
     pose = summary["final_pose_true"]
     est = summary["final_pose_estimated"]
     score = summary["referee"]["score"]
@@ -451,7 +453,8 @@ def _cmd_record(args) -> int:
             port.close()
     reason = end["reason"]
     why = (f"stopped by {stopped[0] if stopped else 'a signal'}" if reason == "stopped"
-           else f"--count {args.count} reached" if reason == "count" else f"--duration {args.duration:g} s")
+           else f"--count {args.count} reached" if reason == "count"
+           else "the other end closed the port" if reason == "closed" else f"--duration {args.duration:g} s")
     print(f"recorded {end['bytes']} bytes ({why}); wrote {args.out}")
     return EXIT_OK
 
@@ -720,8 +723,9 @@ def _cmd_vision(args) -> int:
             line += f" (truth {b['truth_mm'][0]:.0f}, {b['truth_mm'][1]:.0f}: {b['error_mm']:.0f} mm off)"
     else:
         line = "no block found"
-    obstacles = ", ".join(f"({o['x_mm']:.0f}, {o['y_mm']:.0f})" for o in result["obstacles"]) or "none"
-    print(f"vision: {line}; obstacles at {obstacles}; {result['lines']} lines ahead; "
+    found = ", ".join(f"({o['x_mm']:.0f}, {o['y_mm']:.0f})" for o in result["obstacles"])
+    obstacles = f"obstacles at {found}" if found else "no obstacles"
+    print(f"vision: {line}; {obstacles}; {result['lines']} lines ahead; "
           f"wrote {args.out}/result.json and {len(result['files'])} images")
     d = result["packet"]["decoded"]
     print(f"packet: {result['packet']['bytes']}  ({d['type']}: block {d['block']}, lines {d['lines']}, "

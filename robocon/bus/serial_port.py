@@ -63,6 +63,11 @@ class PortError(ValueError):
     """A port that cannot be opened or used, or an argument about it (one line)."""
 
 
+class PortClosed(PortError):
+    """The program or device at the other end closed the port (a hang-up): the end of a
+    recording, not a mistake."""
+
+
 class PlayError(ValueError):
     """What ``play`` refuses: a link that is not a byte link, a node that drove nothing on it."""
 
@@ -113,8 +118,13 @@ class SerialPort:
         except (serial.SerialException, OSError) as exc:  # an adapter unplugged, a socket closed
             raise PortError(f"--port {self.name}: {exc}") from None
 
+    #: what pyserial's POSIX port says when a read finds the line hung up (the pty's master
+    #: closed, a USB adapter's driver gone): select said readable, read returned nothing
+    HANGUP = "returned no data"
+
     def read(self, timeout: float) -> bytes:
-        """What has arrived, waiting up to ``timeout`` s for the first byte."""
+        """What has arrived, waiting up to ``timeout`` s for the first byte; PortClosed when the
+        other end has hung up."""
         import serial
 
         try:
@@ -122,6 +132,8 @@ class SerialPort:
             waiting = self.port.in_waiting
             return self.port.read(max(1, waiting))
         except (serial.SerialException, OSError) as exc:
+            if self.HANGUP in str(exc):
+                raise PortClosed(f"--port {self.name}: the other end closed the port") from None
             raise PortError(f"--port {self.name}: {exc}") from None
 
     def wait_for_peer(self, say=None) -> None:
@@ -391,9 +403,10 @@ def record(port, out_path, *, baud: int = 115200, lcr: int = LCR_8N1, link: str 
            port_name: str = "port", protocol: str = "vision", duration: float | None = None,
            count: int | None = None, stop=None, clock=time.monotonic) -> dict:
     """Record what arrives on ``port`` into a capture at ``out_path`` until ``duration`` s of
-    wall time, ``count`` bytes, or ``stop()`` is true (the CLI's Ctrl-C; a string it returns,
-    the signal's name, goes into the end record); returns the end record written (``reason``
-    duration / count / stopped, ``t_ns``, ``bytes``, ``records``).
+    wall time, ``count`` bytes, ``stop()`` is true (the CLI's Ctrl-C; a string it returns,
+    the signal's name, goes into the end record) or the other end closes the port; returns the
+    end record written (``reason`` duration / count / stopped / closed, ``t_ns``, ``bytes``,
+    ``records``).
     A record's time: see the module docstring."""
     kind = PROTOCOLS.get(protocol)
     header = recorded_header(link=link, node=node, port=port_name, baud=baud, lcr=lcr, protocol=protocol)
@@ -417,6 +430,9 @@ def record(port, out_path, *, baud: int = 115200, lcr: int = LCR_8N1, link: str 
             timeout = 0.05 if duration is None else max(0.0, min(0.05, duration - elapsed))
             try:
                 data = port.read(timeout)
+            except PortClosed:  # the other end hung up: the recording's natural end
+                reason = "closed"
+                break
             except PortError as exc:  # the port went away: the file is finished, then the error told
                 reason, failed = "port", exc
                 break

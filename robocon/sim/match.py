@@ -308,6 +308,7 @@ class Match:
         # nodes on a serial port (--attach) and, in a replay of such a match, the recorded stand-ins for them
         self.playback = dict(playback or {})
         self.notice = notice
+        self.pty_path = None  # run_match's: told each attached pty's path (its program opens it)
         for name in cfg.attach:
             try:
                 attach.attachable(self.wiring, name)
@@ -381,6 +382,8 @@ class Match:
                 continue
             if name in self.attached:
                 host = self.attached[name]
+                if self.pty_path is not None and hasattr(host.port, "slave_path"):
+                    self.pty_path(host.port.slave_path)
                 attach.announce(host, cfg.duration_s, self.notice)
                 host.port.wait_for_peer(self.notice)
                 self.boards.append(LocalNode(name, host))
@@ -499,11 +502,13 @@ class _Recorder:
         self.log.close()
 
 
-def run_match(cfg: MatchConfig, progress=None, notice=None) -> dict:
+def run_match(cfg: MatchConfig, progress=None, notice=None, pty_path=None) -> dict:
     """Run a whole match; returns the summary (also written to ``<out>/summary.json``).
 
     Nothing is written before the configuration is valid; then the previous run's
-    files are removed from ``out`` (``run_files``), saying so once to ``notice``."""
+    files are removed from ``out`` (``run_files``), saying so once to ``notice``.
+    ``pty_path(path)`` is told the path of each pty an attached node made, before the match
+    waits for its program (the CLI prints it alone on a line, as ``capture play`` does)."""
     from robocon.field.referee import Referee
 
     out = Path(cfg.out)
@@ -512,6 +517,7 @@ def run_match(cfg: MatchConfig, progress=None, notice=None) -> dict:
     period = worldlog.sample_period(cfg.quantum_us * US)
     match = Match(cfg, capture_path, trace_ns=period, prepare=lambda: _fresh_out(out, notice, cfg.video),
                   notice=notice)
+    match.pty_path = pty_path
     referee = Referee(match.world.field, match.world.config["referee"])
     with _writing(out / worldlog.WORLDLOG_NAME):
         log = worldlog.WorldLogWriter(out / worldlog.WORLDLOG_NAME, match.world, period, match.traced)

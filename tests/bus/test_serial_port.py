@@ -192,6 +192,27 @@ def test_picocom_on_a_pty_sees_the_characters_play_sends(tmp_path):
     assert b"1V+0120\r2V-0040\r1V+0125" in shown  # and put on its terminal
 
 
+def test_record_ends_when_the_program_at_the_other_end_closes_the_port(capture, tmp_path, capsys):
+    """The two-terminal workflow of docs/CAPTURE.md: `capture record` on the pty `capture play` made,
+    with no --count: when play has sent everything it closes its end, and the recording ends there,
+    every byte kept, exit 0 (a hang-up is the recording's natural end, not bad input)."""
+    play_cmd = subprocess.Popen([str(BIN / "robocon"), "capture", "play", str(capture), "--link", "vision",
+                                 "--node", "vision", "--port", "pty", "--speed", "5"],
+                                stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        path = play_cmd.stdout.readline().strip()
+        assert path.startswith("/dev/"), _stderr(play_cmd)
+        out = tmp_path / "rec.rbcap"
+        assert cli_main(["capture", "record", "--port", path, "--duration", str(HANG), "--out", str(out)]) == 0
+        assert play_cmd.wait(HANG) == 0
+    finally:
+        play_cmd.kill()
+        play_cmd.wait()
+    assert f"recorded {len(SENT)} bytes (the other end closed the port)" in capsys.readouterr().out
+    assert _values(out) == SENT
+    assert CaptureReader(out).read_end()["reason"] == "closed"
+
+
 def test_play_to_loop_url_is_read_back(capture):
     _kind, chars = node_chars(capture, "vision", "vision")
     port = serial.serial_for_url("loop://", timeout=0)

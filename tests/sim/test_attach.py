@@ -83,7 +83,7 @@ def _check_match(out, summary, program):
     assert main["packets"] >= program.sent - 3  # the last one or two may still be on the line at the end
     assert main["last"] == {"block": list(BLOCK), "lines": LINES, "obstacles": [list(o) for o in OBSTACLES]}
     # paced: virtual time never ahead of the wall clock, so the loop took at least the match's length
-    assert summary["wall_s"] - summary["startup_s"] >= summary["duration_s"]
+    assert summary["wall_s"] - summary["startup_s"] >= summary["duration_s"] - 0.002  # both rounded to 1 ms
     assert set(summary["pacing"]) == {"worst_lag_s", "fell_behind"} and set(summary["attached"]) == {"vision"}
     recs = _vision_bytes(out / "capture.rbcap")
     assert recs[0] == Record(0, UART, "vision", "vision", CFG, (0, vision.BAUD, LCR_8N1))
@@ -280,13 +280,16 @@ def test_a_header_whose_attached_names_no_board_is_refused(tmp_path, capsys):
 
 
 def test_ctrl_c_while_the_match_waits_for_the_ptys_program_is_a_clean_stop(tmp_path):
-    """Nobody opens the pty: the match waits (saying so); SIGINT stops it, exit 130, one line, the
-    capture closed as stopped at 0, no board process left."""
+    """Nobody opens the pty: the match prints its path alone on the first line and waits (saying
+    so); SIGINT stops it, exit 130, one line, the capture closed as stopped at 0, no board process
+    left."""
     out = tmp_path / "out"
     proc = subprocess.Popen([str(BIN / "robocon"), "match", "--attach", "vision=pty", "--duration", "5",
                              "--mode", "multiprocess", "--scenario", "still", "--no-progress", "--out", str(out)],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True)
     try:
+        path = proc.stdout.readline().strip()  # alone on the first line, as capture play prints it
+        assert path.startswith("/dev/"), path
         lines = []
         while not any("waiting for a program to open" in line for line in lines):
             line = proc.stderr.readline()
@@ -300,6 +303,7 @@ def test_ctrl_c_while_the_match_waits_for_the_ptys_program_is_a_clean_stop(tmp_p
             os.killpg(proc.pid, signal.SIGKILL)
             proc.wait()
     assert code == 130 and rest.strip().splitlines() == ["robocon: interrupted by SIGINT"]
+    assert any(f"vision is attached to {path}:" in line for line in lines)
     end = CaptureReader(out / "capture.rbcap").read_end()
     assert end["reason"] == "stopped" and end["signal"] == "SIGINT" and end["t_ns"] == 0
     with pytest.raises(ProcessLookupError):
