@@ -166,8 +166,12 @@ def _cmd_match(args) -> int:
     with ProgressBar(cfg.duration_s, enabled=not args.no_progress) as bar:
         summary = run_match(cfg, progress=bar.update if bar.shown else None, notice=bar.say,  # none hidden: a call a quantum saved
                             pty_path=lambda path: print(path, flush=True))  # alone on a line, as capture play prints it
+    from robocon.angles import wrap180
+
     pose = summary["final_pose_true"]
-    est = summary["final_pose_estimated"]
+    est = summary["final_pose_estimated"]  # the FLS's heading is in [0, 360) (4.3.5): shown as the true one is
+    if est:
+        est = [*est[:2], round(wrap180(est[2]), 3)]
     score = summary["referee"]["score"]
     files = ", ".join(str(Path(args.out) / name) for name in [*summary["outputs"].values(), SUMMARY_NAME])
     paced = ""
@@ -641,10 +645,11 @@ def _cmd_reproduce(args) -> int:
     if args.list:
         if args.name is not None:
             raise BadInput(f"--list takes no NAME (got {args.name!r})")
-        for exp in experiments.EXPERIMENTS.values():
-            print(f"{exp.name:12} {exp.about}")
-        for name, about in experiments.FRAME_EXPERIMENTS.items():
-            print(f"{name:12} {about}")
+        listed = [(exp.name, exp.about) for exp in experiments.EXPERIMENTS.values()]
+        listed += list(experiments.FRAME_EXPERIMENTS.items())
+        width = max(len(name) for name, _ in listed)
+        for name, about in listed:
+            print(f"{name:{width}}  {about}")
         return EXIT_OK
     if args.name is None:
         raise BadInput(f"reproduce: give an experiment NAME ({', '.join(experiments.names())}) or --list")

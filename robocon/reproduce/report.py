@@ -280,7 +280,8 @@ def markdown(exp, table) -> str:
     head, body = _md_rows(exp, table)
     lines = [f"# {exp.name}: {exp.about}", "",
              f"Thesis {table['thesis_section']}: {table['thesis_caption']}. Ours: scenario `{table['scenario']}`, "
-             f"{table['runs']} run{'s' if table['runs'] != 1 else ''} a group, seed {table['seed']}, {table['duration_s']:g} s measured "
+             f"{table['runs']} run{'s' if table['runs'] != 1 else ''} a group, seed {table['seed']}, "
+             f"{table['duration_s'] * table.get('duration_scale', 1.0):g} s measured "
              "(docs/FIDELITY.md, \"Reproducing the thesis's tables\"). Ours is mean ± sd over the runs (mm unless "
              "named).", ""]
     if "duration_scale" in table:
