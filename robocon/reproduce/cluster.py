@@ -32,8 +32,10 @@ attempt). ``CONNECT_ENV`` makes it one attempt (RAY_gcs_server_port_wait_time_s,
 ray/_private/node.py at the call) of 3 + 3 + 4 s (RAY_gcs_rpc_server_connect_timeout_s and
 RAY_py_gcs_connect_timeout_s, read by Ray's C++ core when ``ray`` is imported: set before the
 import, so in a process that imported Ray before only the first holds). Each is set only where
-the environment has not set it, only to join a cluster (a local Ray's processes would inherit
-them) and only for the connect. Lowering RAY_gcs_rpc_server_reconnect_timeout_s
+the environment has not set it and only to join a cluster (a local Ray's processes would inherit
+them), and removed from the environment after the connect; but the two Ray's core reads at its
+import keep, in that core, the values it read for the rest of the campaign (only the connect
+uses them). Lowering RAY_gcs_rpc_server_reconnect_timeout_s
 instead is no use: past it Ray's core terminates the process.
 
 Ray is an optional extra (``pip install 'robocon[cluster]'``), imported here only.
@@ -107,8 +109,14 @@ def _connect(ray, address: str, workers: int | None) -> None:
     sigterm = signal.getsignal(signal.SIGTERM)  # ray.init puts its own (sys.exit): the CLI's says what it kept
     try:
         if address == LOCAL:  # "local": a new Ray here, even with RAY_ADDRESS set
-            ray.init(address=LOCAL, num_cpus=workers, include_dashboard=False,
-                     object_store_memory=OBJECT_STORE_BYTES, **quiet)
+            try:
+                ray.init(address=LOCAL, num_cpus=workers, include_dashboard=False,
+                         object_store_memory=OBJECT_STORE_BYTES, **quiet)
+            except SystemExit:  # a SIGTERM while Ray starts: its own handler exits, silently, with 15
+                ray.shutdown()
+                if callable(sigterm):
+                    sigterm(signal.SIGTERM, None)  # the CLI's: raises, and it says what it kept (143)
+                raise
             return
         with _stderr_held() as held:
             try:
@@ -143,10 +151,14 @@ def session(address: str, workers: int | None):
         ray.shutdown()  # a local Ray stops; a cluster is only left
 
 
-def run_shipped(task: Task) -> tuple[dict, dict]:
-    """Run one task in a temporary folder of the worker's machine: its result and its files' bytes."""
+def run_shipped(task: Task, in_place: bool = False) -> tuple[dict, dict]:
+    """Run one task: in a temporary folder of the worker's machine, returning its result and its
+    files' bytes; or, ``in_place`` (a local Ray: the driver's disk), in its own folder, returning
+    its result and no bytes."""
     from robocon.sim.match import run_files
 
+    if in_place:
+        return run_task(task), {}
     with tempfile.TemporaryDirectory(prefix="robocon-run-") as tmp:
         result = run_task(dataclasses.replace(task, out=tmp))
         files = {name: (Path(tmp) / name).read_bytes() for name in run_files() if (Path(tmp) / name).is_file()}
@@ -189,13 +201,24 @@ def _signal_exceptions_kept():
         signal.signal(signal.SIGTERM, previous)
 
 
-def execute(ray, in_flight: int, tasks: list[Task], progress: bool = True) -> list[dict]:
+#: how long an interrupted campaign waits for its running tasks to stop on their own (wall s)
+CANCEL_GRACE_S = 10.0
+
+
+def execute(ray, in_flight: int, tasks: list[Task], progress: bool = True, local: bool = False) -> list[dict]:
     """Run the tasks as Ray tasks, at most ``in_flight`` at once; the results in the tasks' order,
-    each run's files in its folder. Ctrl-C (or a task that raises) cancels the rest."""
+    each run's files in its folder (``local``: a local Ray's tasks run in it, on the same disk; a
+    cluster's ship their files back). Ctrl-C (or a task that raises) cancels the rest: a local
+    run stops as a match does, its files kept; a cluster's run in progress is lost with its
+    worker's temporary folder."""
     from robocon.sim.progress import ProgressBar
     from robocon.units import S
 
-    remote = ray.remote(num_cpus=1)(run_shipped)
+    # one try a run, as on the pool: a worker that died (out of memory) is the run's failure, not a retry
+    remote = ray.remote(num_cpus=1, max_retries=0)(run_shipped)
+    in_place = local
+    if in_place:  # the workers' working folder need not be the driver's
+        tasks = [dataclasses.replace(t, out=str(Path(t.out).resolve())) for t in tasks]
     results = [None] * len(tasks)
     pending = {}  # ObjectRef -> the task's index
     queue = iter(range(len(tasks)))
@@ -203,7 +226,7 @@ def execute(ray, in_flight: int, tasks: list[Task], progress: bool = True) -> li
     def submit() -> None:
         n = next(queue, None)
         if n is not None:
-            pending[remote.remote(tasks[n])] = n
+            pending[remote.remote(tasks[n], in_place)] = n
 
     try:
         with _signal_exceptions_kept(), ProgressBar(sum(t.duration_s for t in tasks), enabled=progress) as bar:
@@ -222,6 +245,12 @@ def execute(ray, in_flight: int, tasks: list[Task], progress: bool = True) -> li
                 if result["error"]:
                     bar.say(f"{tasks[n].out}: {result['error']}")
     except BaseException:
+        # a KeyboardInterrupt in each running task first (Ray sends its worker SIGINT, which the
+        # run's hub takes as a Ctrl-C: it stops at a quantum boundary and keeps its files), then,
+        # after CANCEL_GRACE_S of wall time, the worker killed under what is still running
+        for ref in pending:
+            ray.cancel(ref)
+        ray.wait(list(pending), num_returns=len(pending), timeout=CANCEL_GRACE_S)
         for ref in pending:
             ray.cancel(ref, force=True)
         raise

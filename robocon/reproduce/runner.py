@@ -124,7 +124,7 @@ def run_task(task: Task) -> dict:
         result["error"] = "not run: the campaign was stopped"
         return result
     try:
-        summary = run_match(cfg)
+        summary = run_match(cfg, progress=_stop_if_signalled if _stopped is not None else None)
     except (BoardFault, Stopped) as exc:  # a stopped run keeps its folder, as a stopped match does
         result["error"] = str(exc)
         return result
@@ -134,34 +134,58 @@ def run_task(task: Task) -> dict:
     return result
 
 
-def _clear_runs(out, name: str) -> None:
-    """Remove the previous reproduction's run folders, so none is left from a larger --runs;
-    a folder holding anything a run does not write is the user's: a PlanError."""
+def _check_runs(out, name: str) -> Path | None:
+    """The previous reproduction's run folders, if any; a folder holding anything a run does
+    not write is the user's: a PlanError."""
     from robocon.sim.match import run_files
 
     runs = Path(out) / name / RUNS_DIR
     if not runs.exists():
-        return
+        return None
     known = set(run_files())
     for path in runs.rglob("*"):
         if path.is_symlink() or (path.is_file() and path.name not in known):
             raise PlanError(f"--out: {runs} holds {path.relative_to(runs)}, which no run writes; "
                             "give another --out")
-    shutil.rmtree(runs)
+    return runs
+
+
+def _clear_runs(out, name: str) -> None:
+    """Remove the previous reproduction's run folders (``_check_runs``), so none is left from a
+    larger --runs."""
+    runs = _check_runs(out, name)
+    if runs is not None:
+        shutil.rmtree(runs)
 
 
 _stopped = None  # in a pool worker: the campaign's "stopped" event (execute); a run not begun is skipped
+_signalled = None  # in a pool worker: a SIGINT or SIGTERM that came outside a run's loop
 
 
 def _worker_start(stopped) -> None:
-    """A pool worker leaves SIGINT and SIGTERM to the campaign's process: a Ctrl-C reaches the
-    whole process group, and a worker waiting for its next run would die of it with a traceback.
-    A run in progress still stops on one, at a quantum boundary, its files kept: its hub takes
-    both signals while it runs (sim/hub.py), and ``run_task`` returns the stop as the run's error."""
+    """A pool worker does not die of SIGINT or SIGTERM (a Ctrl-C reaches the whole process
+    group, and a worker waiting for its next run would die of it with a traceback): it notes
+    the signal. A run's hub takes both signals while its loop runs and stops at a quantum
+    boundary, its files kept (sim/hub.py); a signal noted before (while the run was being built)
+    stops it at its first quantum (``_stop_if_signalled``). ``run_task`` returns the stop as the
+    run's error."""
     global _stopped
     _stopped = stopped
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
-    signal.signal(signal.SIGTERM, signal.SIG_IGN)
+    signal.signal(signal.SIGINT, _note_signal)
+    signal.signal(signal.SIGTERM, _note_signal)
+
+
+def _note_signal(signum, _frame) -> None:
+    global _signalled
+    _signalled = signum
+
+
+def _stop_if_signalled(t_ns: int) -> None:
+    """The run's per-quantum callback in a pool worker: a signal noted outside the hub's loop stops it."""
+    if _signalled is not None:
+        from robocon.sim.hub import Stopped
+
+        raise Stopped(_signalled, t_ns)
 
 
 def execute(tasks: list[Task], workers: int, progress: bool = True) -> list[dict]:
@@ -250,9 +274,10 @@ def reproduce(name: str, runs: int | None = None, seed: int = 0, workers: int | 
     else:
         from robocon.reproduce import cluster
 
+        _check_runs(out, name)  # before Ray takes seconds to start
         with cluster.session(ray, workers) as (ray_module, in_flight):  # Ray missing or silent: nothing written
             _clear_runs(out, name)
-            results = cluster.execute(ray_module, in_flight, tasks, progress)
+            results = cluster.execute(ray_module, in_flight, tasks, progress, local=ray == cluster.LOCAL)
     table = report.tabulate(exp, results, runs, seed, sets or {}, duration_scale)
     files = report.write(table, exp, Path(out))
     return {**table, "files": [str(f) for f in files], "wall_s": time.perf_counter() - wall}

@@ -60,9 +60,13 @@ def pool(tmp_path_factory) -> dict:
     return _files(out)
 
 
-def test_a_local_ray_gives_the_pool_s_table_and_files(capsys, tmp_path, pool):
+def test_a_local_ray_gives_the_pool_s_table_and_files(capsys, tmp_path, pool, monkeypatch):
+    ran = []  # the runs went through Ray, not the pool
+    real = cluster.execute
+    monkeypatch.setattr(cluster, "execute", lambda *a, **k: ran.append(len(a[2])) or real(*a, **k))
     code, stdout, err = _run(capsys, "reproduce", *ARGS, "--ray", "local", "--workers", "2", "--out", str(tmp_path))
     assert code == 0 and f"{NAME}.json" in stdout and not err, err
+    assert ran == [2]
     ray = _files(tmp_path)
     assert pool[f"{NAME}.json"] == ray[f"{NAME}.json"]
     assert "wall" not in pool[f"{NAME}.json"].decode()  # the wall-clock time is the CLI's line, not the JSON's
@@ -152,3 +156,34 @@ def test_a_running_cluster_gives_the_same_table_and_keeps_running(capsys, tmp_pa
     assert code == 0, err
     _same_runs(pool, _files(tmp_path))
     assert proc.poll() is None  # the driver left the cluster running
+
+
+def test_sigterm_stops_a_ray_campaign_in_one_line_its_runs_stopped_and_ray_gone(tmp_path):
+    """SIGTERM to the campaign: exit 143, one line; each running task is cancelled as a Ctrl-C
+    stops a match (Ray sends its worker SIGINT), so each local run keeps its folder, stopped; no
+    process of the local Ray is left."""
+    import signal
+
+    out = tmp_path / "out"
+    argv = [str(Path(sys.executable).parent / "robocon"), "reproduce", NAME, "--runs", "2", "--workers", "2",
+            "--no-progress", "--duration-scale", "0.05", "--ray", "local", "--out", str(out),
+            *[a for k, v in QUICK_START.items() for a in ("--set", f"{k}={v}")]]
+    proc = subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True)
+    logs = [out / NAME / "runs" / "still" / f"{i:02d}" / "world.jsonl" for i in (1, 2)]
+    try:
+        give_up = time.monotonic() + 120
+        while not all(p.exists() and p.stat().st_size > 40_000 for p in logs):
+            assert proc.poll() is None and time.monotonic() < give_up, "the runs never got going"
+            time.sleep(0.05)
+        proc.send_signal(signal.SIGTERM)
+        _, err = proc.communicate(timeout=60)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+    assert proc.returncode == 143 and err.strip().splitlines()[-1] == "robocon: interrupted by SIGTERM", err
+    assert "Traceback" not in err
+    for log in logs:
+        assert json.loads((log.parent / "summary.json").read_text())["stopped"]["signal"] == "SIGINT"
+    left = subprocess.run(["pgrep", "-f", f"ray::.*|raylet.*{tmp_path}"], capture_output=True, text=True).stdout
+    assert not left.strip()

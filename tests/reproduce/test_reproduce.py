@@ -408,14 +408,14 @@ def test_the_rates_and_scores_tables_schema(name, sets, tmp_path):
 # -- a campaign stopped by a signal --------------------------------------------------------------
 
 def _campaign(out, ignore_sigint: bool = False):
-    """`robocon reproduce gyro-drift`, 2 runs on 2 workers of about 9 virtual s each, in a process
+    """`robocon reproduce gyro-drift`, 4 runs on 2 workers of about 9 virtual s each, in a process
     group of its own; with ``ignore_sigint`` started as a script's background job is (SIGINT ignored)."""
     import signal
     import subprocess
     import sys
 
     bin_dir = Path(sys.executable).parent
-    argv = [str(bin_dir / "robocon"), "reproduce", "gyro-drift", "--runs", "2", "--workers", "2", "--out", str(out),
+    argv = [str(bin_dir / "robocon"), "reproduce", "gyro-drift", "--runs", "4", "--workers", "2", "--out", str(out),
             "--no-progress", "--duration-scale", "0.05", *[a for k, v in QUICK.items() for a in ("--set", f"{k}={v}")]]
     pre = (lambda: signal.signal(signal.SIGINT, signal.SIG_IGN)) if ignore_sigint else None
     return subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
@@ -459,6 +459,9 @@ def test_ctrl_c_stops_a_campaign_in_one_line_and_every_run_keeps_its_folder(tmp_
         run = out / "gyro-drift" / "runs" / "still" / f"{i:02d}"
         summary = json.loads((run / "summary.json").read_text())
         assert summary["stopped"]["signal"] == signame and (run / "capture.rbcap").exists()
+    later = [out / "gyro-drift" / "runs" / "still" / f"{i:02d}" for i in (3, 4)]
+    if not ignore_sigint:  # the runs not begun never start
+        assert not any(p.exists() for p in later)
     if ignore_sigint:  # the report is written; its runs failed, as a board's failure would (exit 3)
         assert proc.returncode == 3 and "robocon: 2 runs failed, first still run 1: stopped by SIGINT" in err
         report = json.loads((out / "gyro-drift.json").read_text())
