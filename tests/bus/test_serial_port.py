@@ -130,8 +130,12 @@ def _stderr(proc) -> str:
     return proc.communicate(timeout=HANG)[1]
 
 
-def test_the_commands_play_then_record_over_a_pty(capture, tmp_path, capsys):
-    """`capture play --port pty` prints the path and waits for a program; `capture record` reads it."""
+@pytest.mark.parametrize("count", [True, False])
+def test_the_commands_play_then_record_over_a_pty(capture, tmp_path, capsys, count):
+    """`capture play --port pty` prints the path and waits for a program; `capture record` reads it.
+    With --count the recording ends there; without it, when play has sent everything and closes
+    its end: the two-terminal workflow of docs/CAPTURE.md, where a hang-up is the recording's
+    natural end (exit 0, end reason closed), not bad input."""
     play_cmd = subprocess.Popen([str(BIN / "robocon"), "capture", "play", str(capture), "--link", "vision",
                                  "--node", "vision", "--port", "pty", "--speed", "5"],
                                 stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
@@ -139,14 +143,17 @@ def test_the_commands_play_then_record_over_a_pty(capture, tmp_path, capsys):
         path = play_cmd.stdout.readline().strip()
         assert path.startswith("/dev/"), _stderr(play_cmd)
         out = tmp_path / "rec.rbcap"
-        assert cli_main(["capture", "record", "--port", path, "--count", str(len(SENT)), "--duration", str(HANG),
+        until = ["--count", str(len(SENT))] if count else []
+        assert cli_main(["capture", "record", "--port", path, *until, "--duration", str(HANG),
                          "--out", str(out)]) == 0
         assert play_cmd.wait(HANG) == 0
     finally:
         play_cmd.kill()
         play_cmd.wait()
-    assert f"recorded {len(SENT)} bytes" in capsys.readouterr().out
+    why = "--count" if count else "the other end closed the port"
+    assert f"recorded {len(SENT)} bytes ({why}" in capsys.readouterr().out
     assert _values(out) == SENT
+    assert CaptureReader(out).read_end()["reason"] == ("count" if count else "closed")
     assert f"played {len(SENT)} characters of vision on vision" in play_cmd.stdout.read()
 
 
@@ -190,27 +197,6 @@ def test_picocom_on_a_pty_sees_the_characters_play_sends(tmp_path):
         os.close(slave)
     assert log.read_bytes() == MOTOR_COMMANDS  # what picocom received, byte for byte
     assert b"1V+0120\r2V-0040\r1V+0125" in shown  # and put on its terminal
-
-
-def test_record_ends_when_the_program_at_the_other_end_closes_the_port(capture, tmp_path, capsys):
-    """The two-terminal workflow of docs/CAPTURE.md: `capture record` on the pty `capture play` made,
-    with no --count: when play has sent everything it closes its end, and the recording ends there,
-    every byte kept, exit 0 (a hang-up is the recording's natural end, not bad input)."""
-    play_cmd = subprocess.Popen([str(BIN / "robocon"), "capture", "play", str(capture), "--link", "vision",
-                                 "--node", "vision", "--port", "pty", "--speed", "5"],
-                                stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    try:
-        path = play_cmd.stdout.readline().strip()
-        assert path.startswith("/dev/"), _stderr(play_cmd)
-        out = tmp_path / "rec.rbcap"
-        assert cli_main(["capture", "record", "--port", path, "--duration", str(HANG), "--out", str(out)]) == 0
-        assert play_cmd.wait(HANG) == 0
-    finally:
-        play_cmd.kill()
-        play_cmd.wait()
-    assert f"recorded {len(SENT)} bytes (the other end closed the port)" in capsys.readouterr().out
-    assert _values(out) == SENT
-    assert CaptureReader(out).read_end()["reason"] == "closed"
 
 
 def test_play_to_loop_url_is_read_back(capture):
