@@ -35,6 +35,11 @@ class FirmwareFault(Exception):
     """Raised by the core when a board's firmware itself is broken."""
 
 
+class NotModelled(FirmwareFault):
+    """The firmware relies on a feature of the part its model cannot simulate faithfully: said,
+    rather than answered with a value the silicon would not give."""
+
+
 class _Context:
     """One thread of firmware control: the superloop or a running handler."""
 

@@ -90,7 +90,7 @@ Not modelled, and refused where a firmware would rely on it:
 from collections import deque
 
 from robocon.bus.radio import air_time_ns
-from robocon.chips.core import FirmwareFault
+from robocon.chips.core import FirmwareFault, NotModelled  # noqa: F401 (nrf.NotModelled)
 from robocon.units import US
 
 # -- commands (Table 16) ------------------------------------------------------------------
@@ -172,10 +172,6 @@ POWER_DOWN, START_UP, STANDBY_I, STANDBY_II, RX, TX = (
     "power down", "start-up", "standby-I", "standby-II", "RX", "TX")
 #: The states a W_REGISTER is executed in ("power down or standby modes only").
 WRITABLE_STATES = (POWER_DOWN, START_UP, STANDBY_I, STANDBY_II)
-
-
-class NotModelled(FirmwareFault):
-    """The firmware relies on a feature of the part this model cannot simulate faithfully."""
 
 
 class Nrf24l01:

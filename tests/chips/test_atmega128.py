@@ -194,12 +194,32 @@ def test_timer1_an_ocr1x_read_leaves_temp_alone():
     assert (r.ICR1L, r.ICR1H) == (39999 & 0xFF, 39999 >> 8)
 
 
-def test_timer1_s_counter_is_not_there_to_read():
-    """The model has no TCNT1: a firmware reading or writing it is told, not given a 0."""
+def test_timer1_s_counter_counts_in_the_periods_phase_holds_when_stopped_and_refuses_a_write():
+    """TCNT1 at 16 MHz / 8 is a tick every 0.5 us, modulo ICR1 + 1 = 40000: 0 at each 20 ms BOTTOM,
+    where OC1B's new duty takes effect; 2.5 ms into a period it reads 5000 (0x1388), its high byte
+    through TEMP. Stopped, it holds; a write, which would move the phase, is refused."""
     import pytest
 
+    from robocon.chips.core import NotModelled
+
     chip = Atmega128("mech")
-    with pytest.raises(NotImplementedError, match="TCNT1L"):
-        _ = chip.regs.TCNT1L
-    with pytest.raises(NotImplementedError, match="TCNT1H"):
-        chip.regs.TCNT1H = 0
+    mcu, r = chip.mcu, chip.regs
+    assert (r.TCNT1L, r.TCNT1H) == (0, 0)  # reset, the clock stopped
+    _pwm(chip, 1999)
+    mcu.run_until(42 * MS + 500 * US)  # 2.5 ms into the third period
+    assert (r.TCNT1L, r.TCNT1H) == (5000 & 0xFF, 5000 >> 8)
+    r.OCR1BH, r.OCR1BL = 3999 >> 8, 3999 & 0xFF
+    mcu.run_until(60 * MS - 1)
+    assert r.TCNT1L == 39999 & 0xFF and r.TCNT1H == 39999 >> 8  # the last tick before BOTTOM, 1 ns before it
+    mcu.take_outputs()
+    mcu.run_until(60 * MS + 1)
+    assert [t for t, n, _ in mcu.take_outputs() if n == "OC1B"] == [60 * MS] and r.TCNT1L == 0
+    mcu.run_until(61 * MS)
+    r.TCCR1B = 0x10 | 0x08  # the clock stopped 1 ms into a period: 2000 ticks
+    mcu.run_until(70 * MS)
+    assert (r.TCNT1L, r.TCNT1H) == (2000 & 0xFF, 2000 >> 8)
+    with pytest.raises(NotModelled, match="TCNT1: a write"):
+        r.TCNT1H = 0
+    r.TCCR1A, r.TCCR1B = 0x00, 0x02  # mode 0 (normal) with the clock running: not counted by the model
+    with pytest.raises(NotModelled, match="only in mode 14"):
+        _ = r.TCNT1L

@@ -18,10 +18,19 @@ An output is a level of effort, as the LPC's PWM (chips/lpc213x/pwm.py): port ``
 drives its pin only when the pin's DDRB bit makes it an output (PB5, PB6, PB7: "the DDR bit
 ... must be set to enable the output driver"), the mode is 14, the clock runs and COM1x is
 2 or 3; otherwise its duty is 0. Not modelled: the other WGM modes (an output in one reads
-duty 0), input capture, the interrupts (TIMSK's Timer1 bits are Timer0's register's) and
-TCNT1 itself: touching it raises NotImplementedError rather than read a counter that does not count.
+duty 0), input capture and the interrupts (TIMSK's Timer1 bits are Timer0's register's).
+
+TCNT1 reads the count in the phase the model's periods run in: ticks of the prescaled clock
+since time zero, modulo ICR1 + 1, so that it is 0 at each BOTTOM the outputs change at (the
+silicon's counter starts at 0 when its clock starts: its phase differs from the model's by
+where the clock was started). With the clock stopped it holds the count it had when the clock
+stopped (0 from reset); after a restart it follows the model's phase again. Its 16 bits go
+through TEMP as ICR1's do (the low byte's read latches the high byte). A TCNT1 write (which
+would move the counter's phase) and a read in a mode other than 14 with the clock running
+raise ``NotModelled``, rather than give a value the part would not.
 """
 
+from robocon.chips.core import NotModelled
 from robocon.units import S
 
 _PRESCALE = (0, 1, 8, 64, 256, 1024, 0, 0)  # CS12:0 6 and 7: the external T1 pin (not modelled)
@@ -32,7 +41,8 @@ ICR1_TOP_MODES = (8, 10, 12, 14)  # "the ICR1 Register can only be written when 
 
 
 class Timer1:
-    __slots__ = ("_ev", "_last", "f_cpu", "icr", "mcu", "ocr", "pending", "portb", "tccr1a", "tccr1b", "temp")
+    __slots__ = ("_ev", "_held", "_last", "f_cpu", "icr", "mcu", "ocr", "pending", "portb", "tccr1a", "tccr1b",
+                 "temp")
 
     def __init__(self, mcu, f_cpu: int, portb):
         self.mcu = mcu
@@ -43,6 +53,7 @@ class Timer1:
         self.ocr = {"A": 0, "B": 0, "C": 0}  # in effect
         self.pending = {}  # written, taking effect at the next BOTTOM
         self.temp = 0
+        self._held = 0  # TCNT1 while the clock is stopped (None: it ran in a mode the model does not count in)
         self._ev = None
         self._last = {c: (0.0, 0) for c, _, _ in OUTPUTS}
         portb.on_ddr = self._outputs
@@ -119,8 +130,24 @@ class Timer1:
         self.tccr1a = v & 0xFF
         self._outputs()
 
+    def count(self) -> int:
+        """TCNT1 (module docstring): the model's count, held while the clock is stopped."""
+        div = self._div()
+        if not div and self._held is not None:
+            return self._held
+        if self.mode() != MODE_FAST_PWM_ICR1:  # counting now, or when the clock was stopped
+            raise NotModelled(f"ATmega128 TCNT1: Timer1 counts only in mode {MODE_FAST_PWM_ICR1} in this model "
+                              f"(the mode is {self.mode()})")
+        return self.mcu.now * self.f_cpu // (div * S) % (self.icr + 1)
+
+    def _w_tcnt1(self, _v) -> None:
+        raise NotModelled("ATmega128 TCNT1: a write is not modelled (it would move the counter's phase, which "
+                          "the model's periods keep from time zero)")
+
     def _w_tccr1b(self, v) -> None:
         started = not self._div() and _PRESCALE[v & 7]
+        if self._div() and not _PRESCALE[v & 7]:  # the clock stops: the counter holds (unknown in another mode)
+            self._held = self.count() if self.mode() == MODE_FAST_PWM_ICR1 else None
         self.tccr1b = v & 0xDF
         if started and self.pending:  # the counter starts at BOTTOM: the buffered values load
             self.ocr.update(self.pending)
@@ -131,8 +158,8 @@ class Timer1:
         table = {
             "TCCR1A": (lambda: self.tccr1a, self._w_tccr1a),
             "TCCR1B": (lambda: self.tccr1b, self._w_tccr1b),
-            "TCNT1H": (_not_modelled("TCNT1H"), _not_modelled("TCNT1H")),
-            "TCNT1L": (_not_modelled("TCNT1L"), _not_modelled("TCNT1L")),
+            "TCNT1H": (lambda: self.temp, self._w_tcnt1),
+            "TCNT1L": (self._r16_low(self.count), self._w_tcnt1),
             "ICR1H": (lambda: self.temp, self._w_temp),
             "ICR1L": (self._r16_low(lambda: self.icr), self._w16(self._w_icr)),
         }
@@ -142,10 +169,3 @@ class Timer1:
             table[f"OCR1{channel}L"] = (lambda c=channel: self.pending.get(c, self.ocr[c]) & 0xFF,
                                         self._w16(lambda v, c=channel: self._w_ocr(c, v)))
         return table
-
-
-def _not_modelled(name: str):
-    def access(*_value):
-        raise NotImplementedError(f"ATmega128 {name}: Timer1's counter is not modelled (chips/atmega128/timer1.py)")
-
-    return access
