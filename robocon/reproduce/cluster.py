@@ -216,8 +216,7 @@ def execute(ray, in_flight: int, tasks: list[Task], progress: bool = True, local
 
     # one try a run, as on the pool: a worker that died (out of memory) is the run's failure, not a retry
     remote = ray.remote(num_cpus=1, max_retries=0)(run_shipped)
-    in_place = local
-    if in_place:  # the workers' working folder need not be the driver's
+    if local:  # the tasks run in their own folders; the workers' working folder need not be the driver's
         tasks = [dataclasses.replace(t, out=str(Path(t.out).resolve())) for t in tasks]
     results = [None] * len(tasks)
     pending = {}  # ObjectRef -> the task's index
@@ -226,7 +225,7 @@ def execute(ray, in_flight: int, tasks: list[Task], progress: bool = True, local
     def submit() -> None:
         n = next(queue, None)
         if n is not None:
-            pending[remote.remote(tasks[n], in_place)] = n
+            pending[remote.remote(tasks[n], local)] = n
 
     try:
         with _signal_exceptions_kept(), ProgressBar(sum(t.duration_s for t in tasks), enabled=progress) as bar:

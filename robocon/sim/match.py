@@ -275,7 +275,7 @@ class Match:
     """
 
     def __init__(self, cfg: MatchConfig, capture_path: Path | None, sink=None, trace_ns: int = 0,
-                 prepare=None, notice=None, playback: dict | None = None):
+                 prepare=None, notice=None, playback: dict | None = None, pty_path=None):
         cfg.check()
         self.cfg = cfg
         self.trace_ns = trace_ns
@@ -308,7 +308,7 @@ class Match:
         # nodes on a serial port (--attach) and, in a replay of such a match, the recorded stand-ins for them
         self.playback = dict(playback or {})
         self.notice = notice
-        self.pty_path = None  # run_match's: told each attached pty's path (its program opens it)
+        self.pty_path = pty_path  # told each attached pty's path, which its program opens (run_match)
         for name in cfg.attach:
             try:
                 attach.attachable(self.wiring, name)
@@ -516,8 +516,7 @@ def run_match(cfg: MatchConfig, progress=None, notice=None, pty_path=None) -> di
     wall_start = time.perf_counter()
     period = worldlog.sample_period(cfg.quantum_us * US)
     match = Match(cfg, capture_path, trace_ns=period, prepare=lambda: _fresh_out(out, notice, cfg.video),
-                  notice=notice)
-    match.pty_path = pty_path
+                  notice=notice, pty_path=pty_path)
     referee = Referee(match.world.field, match.world.config["referee"])
     with _writing(out / worldlog.WORLDLOG_NAME):
         log = worldlog.WorldLogWriter(out / worldlog.WORLDLOG_NAME, match.world, period, match.traced)
