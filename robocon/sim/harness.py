@@ -47,7 +47,7 @@ class SpiExchange(NamedTuple):
 
 class BoardHarness:
     def __init__(self, board: str, *, wiring=None, seed: int = 0, rom=None, quantum_us: int = 100,
-                 world_config: dict | None = None):
+                 world_config: dict | None = None, delivery: str = "quantum"):
         self.wiring = wiring_mod.load(wiring) if not isinstance(wiring, dict) else wiring
         if board not in self.wiring["boards"]:
             raise HarnessError(f"no board {board!r} in the wiring")
@@ -57,7 +57,8 @@ class BoardHarness:
         self.regs = self.host.chip.regs
         self.records: list[Record] = []
         self._world = PlaybackWorld()
-        self.hub, self.peers = solo_hub(self.host, self.wiring, seed, None, quantum_us * US, self._world, self)
+        self.hub, self.peers = solo_hub(self.host, self.wiring, seed, None, quantum_us * US, self._world, self,
+                                          delivery=delivery)
         # SPI link -> [a scripted master's endpoint, records looked at for its slaves' loads, its clock, its records]
         self._masters: dict[str, list] = {}
 

@@ -9,11 +9,16 @@ For the quantum [T, T+Q) the hub
 3. grants the boards the quantum: every board that has a delivery in it or an
    event of its own before T+Q (a board with neither would do nothing);
 4. merges all records of the quantum in time order and feeds them to the links,
-   whose deliveries land one quantum later; the records go to the capture (in
+   whose deliveries land one quantum after their physical time (the ``quantum``
+   rule of ``wiring.lockstep.delivery``, the default), or at their physical time
+   and at the earliest T+Q (``physical``); the records go to the capture (in
    ``run``, during the next quantum's grants, when the hub would only wait).
 
-A cross-board effect is thus exactly one quantum late, never early; inside a
-board, timing is exact (docs/ARCHITECTURE.md).
+A cross-board effect is thus never early: under ``quantum`` exactly one quantum
+late; under ``physical`` a hop at least a quantum long (a 9600-baud character)
+keeps its physical time whatever the quantum, a shorter one lands when its
+quantum ends, 0 to 1 quantum late. Inside a board, timing is exact
+(docs/ARCHITECTURE.md, "When a delivery lands").
 
 Between quanta the hub looks for a board process that died while it had nothing
 to do (``DeathWatch``), and honours a stop request (``request_stop``, from a
@@ -31,6 +36,7 @@ from operator import itemgetter
 
 from robocon.sim.host import sensor_record
 from robocon.sim.nodes import DeathWatch
+from robocon.sim.settings import DELIVERY_RULES
 from robocon.units import fmt_time
 
 _by_time = itemgetter(0)
@@ -53,13 +59,17 @@ class Stopped(KeyboardInterrupt):
 
 
 class Hub:
-    def __init__(self, boards, devices, links, world, capture, quantum_ns: int):
+    def __init__(self, boards, devices, links, world, capture, quantum_ns: int, delivery: str = "quantum"):
+        if delivery not in DELIVERY_RULES:
+            raise ValueError(f"delivery rule {delivery!r} is not one of {', '.join(DELIVERY_RULES)}")
         self.boards = list(boards)  # LocalNode / RemoteNode, in wiring order
         self.devices = list(devices)  # nodes run in the hub before the world: run(t_end, deliveries)
         self.links = {link.name: link for link in links}
         self.world = world
         self.capture = capture
         self.quantum = quantum_ns
+        # what the hub adds to a delivery's physical time before clamping it to the next boundary
+        self.latency = quantum_ns if delivery == "quantum" else 0
         self.now = 0
         self.records_written = 0
         self._next = {node.name: 0 for node in self.boards + self.devices}
@@ -184,7 +194,7 @@ class Hub:
             if link != "world":
                 links[link].feed(rec)
         notes = []
-        latency = self.quantum
+        latency = self.latency
         pending = self._pending
         for link in links.values():
             deliveries, annotations = link.flush(t1)

@@ -401,7 +401,8 @@ class Match:
         for node in self.boards:
             if node.remote:
                 node.wait_ready()
-        self.hub = Hub(self.boards, devices, self.links, self.world, self.capture, self.quantum)
+        self.hub = Hub(self.boards, devices, self.links, self.world, self.capture, self.quantum,
+                       self.settings.wiring["lockstep.delivery"])
 
     def _maker(self, name: str):
         wiring, seed, rom, trace_ns, faults = self.wiring, self.cfg.seed, self.rom, self.trace_ns, self.faults

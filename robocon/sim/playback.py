@@ -91,7 +91,8 @@ class PlaybackWorld:
         return out
 
 
-def solo_hub(host, wiring: dict, seed: int, faults, quantum_ns: int, world, sink, feed: Feed | None = None):
+def solo_hub(host, wiring: dict, seed: int, faults, quantum_ns: int, world, sink, feed: Feed | None = None,
+             delivery: str = "quantum"):
     """A hub with one live board and every other node of the wiring played back.
 
     Returns the hub and the playback nodes by name; records reach the live board
@@ -99,5 +100,5 @@ def solo_hub(host, wiring: dict, seed: int, faults, quantum_ns: int, world, sink
     """
     peers = {name: PlaybackNode(name, feed=feed) for name in wiring_mod.node_names(wiring) if name != host.name}
     links = [make_link(spec, faults, seed) for spec in wiring["links"]]
-    hub = Hub([LocalNode(host.name, host)], list(peers.values()), links, world, sink, quantum_ns)
+    hub = Hub([LocalNode(host.name, host)], list(peers.values()), links, world, sink, quantum_ns, delivery)
     return hub, peers

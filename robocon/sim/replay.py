@@ -30,6 +30,7 @@ from robocon.sim.host import BoardHost
 from robocon.sim.match import ConfigError, Match, MatchConfig, firmware_fingerprint
 from robocon.sim.nodes import FIRMWARE, BoardFault
 from robocon.sim.playback import Feed, PlaybackNode, PlaybackWorld, solo_hub
+from robocon.sim.settings import INTRODUCED
 from robocon.units import US, fmt_time
 
 
@@ -162,13 +163,22 @@ def _config(header: dict, mode: str = MatchConfig.mode) -> MatchConfig:
     """The recorded match's configuration: the values a capture records (``MatchConfig.simulated``)
     and its wiring, run in ``mode``."""
     recorded = header["config"]
-    return MatchConfig(**{k: recorded[k] for k in MatchConfig().simulated()}, mode=mode, wiring=header["wiring"])
+    values = {k: recorded[k] for k in MatchConfig().simulated()}
+    values["settings"] = {**_introduced(header), **values["settings"]}
+    return MatchConfig(**values, mode=mode, wiring=header["wiring"])
+
+
+def _introduced(header: dict) -> dict:
+    """The values a capture made before a setting existed ran with (``settings.INTRODUCED``), for
+    each such setting its header does not record."""
+    recorded = header.get("settings", {})
+    return {name: value for name, value in INTRODUCED.items() if name not in recorded}
 
 
 def _settings_changed(header: dict, match) -> tuple:
     """The settings whose value, resolved today from the recorded overrides, the scenario and
     the defaults, is not what the capture recorded (a recorded name today has not counts too)."""
-    recorded = header.get("settings", {})
+    recorded = {**_introduced(header), **header.get("settings", {})}
     today = match.settings.values
     return tuple(sorted(n for n in set(recorded) | set(today) if recorded.get(n) != today.get(n)))
 
@@ -354,7 +364,8 @@ def _replay_board(reader, header: dict, board: str, end: dict | None) -> ReplayR
 
     feed = Feed(reader, route)  # the peers' records, read up to the end of each quantum as it comes
     world = PlaybackWorld(feed=feed)
-    hub, solo_peers = solo_hub(host, wiring, cfg.seed, faults, cfg.quantum_us * US, world, comparer, feed)
+    hub, solo_peers = solo_hub(host, wiring, cfg.seed, faults, cfg.quantum_us * US, world, comparer, feed,
+                                 match.settings.wiring["lockstep.delivery"])
     peers.update(solo_peers)
     _compare_run(hub.run, t_stop, comparer, failure)
     return ReplayResult(comparer.compared, comparer.divergence, f"board {board}", _ending(end, comparer, cfg.run_ns),

@@ -20,9 +20,22 @@ from dataclasses import dataclass
 
 from robocon.settings import Section, Setting, SettingError, parse_value
 
-__all__ = ["Resolved", "SettingError", "WIRING", "parse_assignment", "resolve", "table"]
+__all__ = ["DELIVERY_RULES", "INTRODUCED", "Resolved", "SettingError", "WIRING", "parse_assignment", "resolve", "table"]
+
+#: How a cross-board delivery is timed (sim/hub.py): one whole quantum after its physical time,
+#: clamped to the next boundary (``quantum``: every match before the setting existed); or at its
+#: physical time, or at the next quantum boundary if that is later (``physical``).
+DELIVERY_RULES = ("physical", "quantum")
 
 WIRING = Section("wiring", {
+    "lockstep.delivery": (
+        "quantum", "",
+        "ours (docs/ARCHITECTURE.md, \"When a delivery lands\"): quantum = one whole quantum after its "
+        "physical time, a constant delay (every capture before this setting ran it, and every committed "
+        "reproduction); physical = at its physical time, or at the next quantum boundary when that is "
+        "later: a hop as long as the quantum keeps its own time at any --quantum-us, a shorter one lands "
+        "0 to 1 quantum late by its phase",
+        DELIVERY_RULES),
     "motor_box.reply_delay_us": (
         4960, "us",
         "only the other reading (sim/wiring_main_drives.toml, boxes on the main board's RS-485 bus): a "
@@ -30,6 +43,12 @@ WIRING = Section("wiring", {
         "characters at 115200 baud and the lockstep's two quanta it makes the 8 ms of 5.3 "
         "(sim/devices.py)"),
 })
+
+
+#: Settings added after captures were made without them: name -> the value such a capture ran with
+#: (a replay of a capture whose header does not record the setting runs that value, and does not
+#: count it as changed).
+INTRODUCED = {"wiring.lockstep.delivery": "quantum"}
 
 
 def _world_sections() -> list[Section]:
