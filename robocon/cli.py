@@ -9,6 +9,8 @@ hung; the capture up to that point is kept), 130 / 143 stopped by SIGINT / SIGTE
 import argparse
 import functools
 import math
+import os
+import select
 import signal
 import sys
 from pathlib import Path
@@ -821,6 +823,14 @@ def main(argv=None) -> int:
     except (ConfigError, WiringError, CaptureError, ReplayError, FieldError, BadInput) as exc:
         print(f"robocon: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT
+    except BrokenPipeError:
+        if not _stdout_gone():
+            raise
+        # the reader of our output went away (`robocon settings | head`): what was written before
+        # stays written (a match's files are closed before its last line); no traceback, and the
+        # status a C tool killed by SIGPIPE gives
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 128 + signal.SIGPIPE
     except OSError as exc:
         if exc.filename is None:  # not a path the user named (a pipe, a socket): not bad input
             raise
@@ -837,6 +847,16 @@ def main(argv=None) -> int:
         return 128 + signum
     finally:
         signal.signal(signal.SIGTERM, previous)
+
+
+def _stdout_gone() -> bool:
+    """Our standard output is a pipe or socket whose reader has closed it."""
+    try:
+        poller = select.poll()
+        poller.register(sys.stdout.fileno(), select.POLLOUT)
+        return any(ev & select.POLLERR for _fd, ev in poller.poll(0))
+    except (OSError, ValueError):
+        return False
 
 
 class _Terminated(KeyboardInterrupt):

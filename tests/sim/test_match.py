@@ -132,6 +132,21 @@ def test_cli_replay_exit_codes(skeleton, tmp_path):
     assert cut.returncode == 2 and "capture damaged at byte" in cut.stderr and "Traceback" not in cut.stderr
 
 
+def test_a_reader_that_goes_away_loses_nothing_and_gets_no_traceback(tmp_path):
+    """`robocon match ... | true`: the pipe's reader is gone before the last line; the match's
+    files are all written, stderr holds no traceback, the status is SIGPIPE's (128 + 13)."""
+    out = tmp_path / "out"
+    proc = subprocess.Popen([sys.executable, "-m", "robocon.cli", "match", "--duration", "0.2", "--mode", "inprocess",
+                             "--no-progress", "--out", str(out)], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                            cwd=ROOT)
+    proc.stdout.close()  # the reader exits at once, as `true` does
+    err = proc.stderr.read().decode()
+    assert proc.wait(timeout=120) == 141
+    assert "Traceback" not in err and err == ""
+    assert sorted(p.name for p in out.iterdir()) == ["capture.rbcap", "summary.json", "trajectory.png", "world.jsonl"]
+    assert replay(out / "capture.rbcap").identical
+
+
 @pytest.mark.parametrize("args, words", [
     (["--quantum-us", "10"], "--quantum-us"),
     (["--mode", "threads"], "--mode"),
