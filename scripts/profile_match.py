@@ -87,6 +87,7 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--duration", type=float, default=10.0)
     ap.add_argument("--mode", choices=("inprocess", "multiprocess"), default="inprocess")
+    ap.add_argument("--quantum-us", type=int, default=1000, help="the lockstep quantum (in process only)")
     ap.add_argument("--set", action="append", default=[], metavar="NAME=VALUE",
                     help="a setting for the match, as robocon match --set (e.g. world.camera.fps=0)")
     args = ap.parse_args()
@@ -104,7 +105,8 @@ def main() -> None:
     _count_events()
     with tempfile.TemporaryDirectory() as out:
         t0 = time.perf_counter()
-        summary = run_match(MatchConfig(duration_s=args.duration, mode="inprocess", out=out, settings=settings))
+        summary = run_match(MatchConfig(duration_s=args.duration, mode="inprocess", out=out, settings=settings,
+                                        quantum_us=args.quantum_us))
         total = time.perf_counter() - t0
     vs = summary["duration_s"]
     print(f"{'part':28} {'ms per virtual s':>16} {'events per virtual s':>21}")
