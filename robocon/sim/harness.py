@@ -148,9 +148,11 @@ class BoardHarness:
 
         MISO is worked out by the real master endpoint (``SpiMasterEndpoint``, its remote slave's
         proxy) from what the slaves announced (their ``load`` and ``cfg`` records), each counted
-        from the time it would have reached the master: a quantum after it was sent. Loads the board
-        has not made yet cannot be known, so every frame must start within the quantum the hub is
-        at (``t_ns`` from ``now``, before ``now + quantum``). Returns MISO and the end time."""
+        from the time it would have reached the master under the hub's delivery rule: a quantum
+        after it was sent (``quantum``), or at the end of the quantum it was sent in (``physical``).
+        Loads the board has not made yet cannot be known, so every frame must start within the
+        quantum the hub is at (``t_ns`` from ``now``, before ``now + quantum``). Returns MISO and
+        the end time."""
         t = self._at(t_ns)
         q = self.hub.quantum
         if t < self.hub.now:
@@ -187,7 +189,9 @@ class BoardHarness:
         for i, (w, start) in enumerate(zip(words, starts)):
             if each or i == 0:
                 select(0, start)
-            self._feed_master(link, endpoint, start - q)
+            # under ``physical`` every load of a finished quantum has landed (the board has not run
+            # this one yet): start - 0 takes them all
+            self._feed_master(link, endpoint, start - self.hub.latency)
             clock[0] = start
             miso.append(endpoint.transfer(w, bits, mode, spec["hz"]))
             if each or i == len(words) - 1:
@@ -214,8 +218,8 @@ class BoardHarness:
 
     def _feed_master(self, link: str, endpoint, sent_before: int) -> None:
         """The slaves' announcements (``load``, ``cfg``) made before ``sent_before`` to the scripted
-        master's proxies of them, in order, each once: a frame at t sees those made before t - quantum,
-        as the master's process would have had them delivered."""
+        master's proxies of them, in order, each once: a frame at t sees those made before t minus the
+        hub's latency, as the master's process would have had them delivered."""
         entry = self._masters[link]
         records, i = self.records, entry[1]
         while i < len(records):

@@ -15,9 +15,10 @@ For the quantum [T, T+Q) the hub
    ``run``, during the next quantum's grants, when the hub would only wait).
 
 A cross-board effect is thus never early: under ``quantum`` exactly one quantum
-late; under ``physical`` a hop at least a quantum long (a 9600-baud character)
-keeps its physical time whatever the quantum, a shorter one lands when its
-quantum ends, 0 to 1 quantum late. Inside a board, timing is exact
+late; under ``physical`` a hop at least a quantum long that its link resolves at
+once (a UART character at a small quantum) keeps its physical time whatever the
+quantum, a shorter one lands when its quantum ends, 0 to 1 quantum late, and
+deliveries landing together keep their physical order. Inside a board, timing is exact
 (docs/ARCHITECTURE.md, "When a delivery lands").
 
 Between quanta the hub looks for a board process that died while it had nothing
@@ -73,7 +74,7 @@ class Hub:
         self.now = 0
         self.records_written = 0
         self._next = {node.name: 0 for node in self.boards + self.devices}
-        self._pending: list = []  # heap of (t, seq, node, port, payload)
+        self._pending: list = []  # heap of (t landed, physical t or 0, seq, node, port, payload)
         self._seq = 0
         self._unwritten: list = []  # the last quantum's records, while run() defers writing them
         remote = [node for node in self.boards if node.remote]
@@ -170,7 +171,7 @@ class Hub:
         due: dict = {}
         pending = self._pending
         while pending and pending[0][0] < t1:
-            t, _seq, node, port, payload = heappop(pending)
+            t, _tie, _seq, node, port, payload = heappop(pending)
             due.setdefault(node, []).append((t, port, payload))
         return due
 
@@ -195,15 +196,18 @@ class Hub:
                 links[link].feed(rec)
         notes = []
         latency = self.latency
+        tie = not latency
         pending = self._pending
         for link in links.values():
             deliveries, annotations = link.flush(t1)
             for t, node, port, payload in deliveries:
-                t += latency
-                if t < t1:
-                    t = t1
+                landed = t + latency
+                if landed < t1:
+                    landed = t1
                 self._seq += 1
-                heappush(pending, (t, self._seq, node, port, payload))
+                # deliveries that land together (clamped to one boundary) keep their physical order
+                # under ``physical``; under ``quantum`` the link order, as every capture before it
+                heappush(pending, (landed, tie and t, self._seq, node, port, payload))
             if annotations:
                 notes.extend(annotations)
         if notes:

@@ -33,8 +33,8 @@ WIRING = Section("wiring", {
         "ours (docs/ARCHITECTURE.md, \"When a delivery lands\"): quantum = one whole quantum after its "
         "physical time, a constant delay (every capture before this setting ran it, and every committed "
         "reproduction); physical = at its physical time, or at the next quantum boundary when that is "
-        "later: a hop as long as the quantum keeps its own time at any --quantum-us, a shorter one lands "
-        "0 to 1 quantum late by its phase",
+        "later: a hop as long as the quantum that its link resolves at once (a UART character) keeps its "
+        "own time at any --quantum-us, a shorter one lands 0 to 1 quantum late by its phase",
         DELIVERY_RULES),
     "motor_box.reply_delay_us": (
         4960, "us",

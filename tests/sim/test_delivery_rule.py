@@ -16,7 +16,7 @@ from robocon.units import NEVER, US
 
 LCR_8N1 = 0x03
 BAUD = 9600
-SENT_AT = 300 * US  # inside the first quantum at every quantum below
+SENT_AT = 300 * US  # a character and an edge sent 300 us after power-on
 STOP_SAMPLE = round(9.5 * 1e9 / BAUD)  # 989 583 ns: the 16C550 takes the byte at mid stop bit
 
 
@@ -101,6 +101,46 @@ def test_the_quantum_rule_puts_every_delivery_one_whole_quantum_late(quantum_us)
     got = _arrivals(quantum_us, "quantum")
     assert got["COM"] == SENT_AT + STOP_SAMPLE + q
     assert got["P0"] == SENT_AT + q
+
+
+class _TwoEdges:
+    """An edge on link ``b`` at 100 us, then one on link ``a`` at 200 us (``a`` first in the wiring)."""
+
+    def __init__(self):
+        self.sent = False
+
+    def run(self, _t1, _deliveries):
+        if self.sent:
+            return [], NEVER
+        self.sent = True
+        return [Record(100 * US, WIRE, "b", "tx", 0, (1, "")), Record(200 * US, WIRE, "a", "tx", 0, (1, ""))], NEVER
+
+    def take_trace(self):
+        return None
+
+
+class _Order(_Receiver):
+    """Keeps every delivery, in the order the hub handed them over."""
+
+    def run(self, _t1, deliveries):
+        self.order.extend((t, port) for t, port, _payload in deliveries)
+        return [], NEVER
+
+    order: list
+
+
+@pytest.mark.parametrize("delivery, expected", [
+    ("physical", [(1000 * US, "Pb"), (1000 * US, "Pa")]),  # both at the boundary, in the order sent
+    ("quantum", [(1100 * US, "Pb"), (1200 * US, "Pa")]),
+])
+def test_deliveries_that_land_together_keep_the_order_they_were_sent_in(delivery, expected):
+    links = [make_link({"name": "a", "kind": "wire", "from": "tx:P0", "to": ["rx:Pa"]}, None, 0),
+             make_link({"name": "b", "kind": "wire", "from": "tx:P1", "to": ["rx:Pb"]}, None, 0)]
+    rx = _Order()
+    rx.order = []
+    hub = Hub([LocalNode("tx", _TwoEdges()), LocalNode("rx", rx)], [], links, _World(), _Sink(), 1000 * US, delivery)
+    hub.run(3000 * US)
+    assert rx.order == expected
 
 
 def test_an_unknown_rule_is_refused():

@@ -570,3 +570,34 @@ def test_no_path_after_a_stall_and_no_task_left_sends_the_robot_to_the_rival_sta
     assert b.mileage_at(back[1][0] - 1) - b.mileage_at(plan[1][0]) == pytest.approx(BACK_MM, abs=10.0)
     assert b.mileage_at(back2[1][0] - 1) - b.mileage_at(after[1][0]) == pytest.approx(BACK2_MM, abs=10.0)
     assert path[0] == pytest.approx([pose[1] - BACK_MM, pose[2]], abs=10.0)
+
+
+@pytest.mark.parametrize("delivery", ["quantum", "physical"])
+def test_master_spi_sees_a_load_when_the_runs_delivery_rule_has_delivered_it(delivery):
+    """The main board loads its speed frame in some quantum; right at that quantum's end, the scripted
+    master's select falls. Under ``quantum`` the load reaches the master a quantum after it was made,
+    so the frame finds nothing loaded; under ``physical`` it landed as the quantum ended, and the
+    speed frame's first word comes out."""
+    h = BoardHarness("main", quantum_us=QUANTUM_US, delivery=delivery)
+    _main_ready(h)
+    t = h.now
+    h.set_wire("data_ready", 1, t)
+    got = h.master_spi("nav_ssp", "main", nav_frame.encode(90_000, 0, 0), t)
+    h.set_wire("data_ready", 0, got.end_ns)
+    h.run_for(25 * MS)  # a control period: the superloop hands its speeds over at the next frame
+    t = h.now
+    h.set_wire("data_ready", 1, t)
+    words = nav_frame.encode(90_000, 1000, 1000)
+    got = h.master_spi("nav_ssp", "main", words, t)
+    h.set_wire("data_ready", 0, got.end_ns)
+    for _ in range(400):
+        if h.sent(link="nav_ssp", kind=SPI, flags=LOAD):
+            break
+        h.run_for(h.hub.quantum)
+    loaded = [r.payload[1] for r in h.sent(link="nav_ssp", kind=SPI, flags=LOAD)]
+    assert loaded
+    miso = h.master_spi("nav_ssp", "main", [0], h.now).miso
+    if delivery == "physical":
+        assert miso == [loaded[0]]
+    else:  # as far as the master knows, nothing new is loaded
+        assert miso != [loaded[0]]
