@@ -6,6 +6,8 @@ time each delivery reached it. The expected times are hand figures from the line
 9600-baud 8N1 character's stop bit is sampled at 9.5 bit times after its start bit begins.
 """
 
+from types import SimpleNamespace
+
 import pytest
 
 from robocon.bus.link import make_link
@@ -192,3 +194,9 @@ def test_a_capture_made_before_the_setting_is_replayed_under_the_rule_it_ran():
     new = {**old, "settings": {"main.localisation": "none", "wiring.lockstep.delivery": "physical"},
            "config": {**config, "settings": {"wiring.lockstep.delivery": "physical"}}}
     assert replay_mod._config(new).settings == {"wiring.lockstep.delivery": "physical"}
+    # what a replay calls changed: not the setting the old header never had, if it runs the old rule
+    today = SimpleNamespace(settings=SimpleNamespace(values={"main.localisation": "none",
+                                                             "wiring.lockstep.delivery": "quantum"}))
+    assert replay_mod._settings_changed(old, today) == ()
+    today.settings.values["wiring.lockstep.delivery"] = "physical"
+    assert replay_mod._settings_changed(old, today) == ("wiring.lockstep.delivery",)
