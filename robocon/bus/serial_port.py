@@ -11,11 +11,15 @@ or ``pty``: a new pseudo-terminal pair (``os.openpty``, set raw) whose slave's p
 printed for the user's program to open, robocon holding the master.
 
 **Wall time.** Everything else in robocon runs on virtual time and never reads a wall
-clock (docs/ARCHITECTURE.md, "Virtual time"). These two commands are the exception, and
-the one place where wall time is right: the program at the other end of the port lives
-in real time. Both read ``time.monotonic`` (never the time of day, which may jump):
-``play`` to hold the recorded gaps, ``record`` to stamp arrivals. Neither runs a
-simulation.
+clock (docs/ARCHITECTURE.md, "Virtual time"). A port is the exception, and the one place
+where wall time is right: the program at the other end lives in real time. ``play`` and
+``record`` read ``time.monotonic`` (never the time of day, which may jump), ``play`` to
+hold the recorded gaps, ``record`` to stamp arrivals; neither runs a simulation. The
+pty's sleeps (``wait_for_peer`` until a program opens the slave, ``read`` when no one
+has it open, ``drain`` while the program reads what was written) wait for that program
+and decide nothing: a match with an attached port (sim/attach.py) reads it with a
+time-out of 0 at each quantum, and what it read is the outside world's input, kept in
+the capture for replay.
 
 **Play timing.** The first character goes at once, then each at its recorded distance
 from the first divided by ``speed``; the characters already due when the program wakes
@@ -224,7 +228,7 @@ class PtyPort:
             except OSError as exc:
                 if exc.errno != errno.EIO:  # EIO: the program closed the slave; another may open it
                     raise
-        if events:  # no one has the slave open (POLLHUP at once): do not spin
+        if events and timeout > 0:  # no one has the slave open (POLLHUP at once): do not spin
             time.sleep(min(timeout, 0.01))
         return b""
 
