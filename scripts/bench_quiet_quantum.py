@@ -6,7 +6,7 @@ which have no event of their own and so are never granted (the hub's quiet quant
 deliveries due, the devices' loop, the world's step, the grants' loop, the links' flushes),
 and ``granted`` nodes, which ask to be run every quantum and say nothing (the same plus a
 grant and a collect per node: the floor under a board that polls every quantum). The world is
-a stand-in that steps and samples nothing; the capture a sink that keeps nothing. Prints the
+an empty PlaybackWorld (it steps and samples nothing); the capture a NullSink. Prints the
 wall time a quantum, the median of ``--repeats`` runs of ``--quanta`` quanta each. Run:
 
     .venv/bin/python scripts/bench_quiet_quantum.py
@@ -22,6 +22,7 @@ from robocon.bus.link import make_link
 from robocon.sim import wiring as wiring_mod
 from robocon.sim.hub import Hub
 from robocon.sim.nodes import LocalNode
+from robocon.sim.playback import NullSink, PlaybackWorld
 from robocon.units import MS, NEVER
 
 
@@ -38,25 +39,12 @@ class _Granted(_Idle):
         return [], t1  # looked at again next quantum
 
 
-class _World:
-    def step_to(self, _t):
-        pass
-
-    def take_samples(self):
-        return []
-
-
-class _Sink:
-    def write_many(self, _records):
-        pass
-
-
 def per_quantum_us(host, quanta: int) -> float:
     wiring = wiring_mod.load(None)
     links = [make_link(spec, None, 0) for spec in wiring["links"]]
     boards = [LocalNode(name, host()) for name in sorted(wiring["boards"])]
     devices = [LocalNode(name, host()) for name in sorted(wiring["devices"])]
-    hub = Hub(boards, devices, links, _World(), _Sink(), 1 * MS)
+    hub = Hub(boards, devices, links, PlaybackWorld(), NullSink(), 1 * MS)
     t0 = time.perf_counter()
     hub.run(quanta * MS, lambda _t: None)
     return (time.perf_counter() - t0) / quanta * 1e6

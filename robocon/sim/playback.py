@@ -67,6 +67,17 @@ class PlaybackNode:
         return out, (feed.horizon if feed is not None else t1)
 
 
+class NullSink:
+    """A capture that keeps nothing: for a hub whose records no one reads (a replay of one board
+    builds the match's ROM with it, tests and benchmarks run hubs on it)."""
+
+    def write_many(self, records) -> None:
+        pass
+
+    def close(self, end=None) -> None:
+        pass
+
+
 class PlaybackWorld:
     """Sensor samples ``(t_ns, board, port, values)`` handed out as the hub steps past them."""
 

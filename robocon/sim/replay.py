@@ -29,7 +29,7 @@ from robocon.sim import wiring as wiring_mod
 from robocon.sim.host import BoardHost
 from robocon.sim.match import ConfigError, Match, MatchConfig, firmware_fingerprint
 from robocon.sim.nodes import FIRMWARE, BoardFault
-from robocon.sim.playback import Feed, PlaybackNode, PlaybackWorld, solo_hub
+from robocon.sim.playback import Feed, NullSink, PlaybackNode, PlaybackWorld, solo_hub
 from robocon.sim.settings import INTRODUCED
 from robocon.units import US, fmt_time
 
@@ -189,14 +189,6 @@ def _rom_changed(header: dict, rom: dict, boards) -> tuple:
     return tuple(b for b in boards if recorded.get(b) != rom_mod.fingerprint(rom[b]))
 
 
-class _NullSink:
-    def write_many(self, records) -> None:
-        pass
-
-    def close(self, end=None) -> None:
-        pass
-
-
 def check_recorded(path, header: dict) -> None:
     """The capture's header holds a match to rebuild: every configuration value a capture records
     (``MatchConfig.simulated``) and a wiring that passes the wiring check (before a replay loads
@@ -348,7 +340,7 @@ def _replay_board(reader, header: dict, board: str, end: dict | None) -> ReplayR
     wiring = header["wiring"]  # checked by check_recorded
     t_stop, failure, prefix = _plan(end, cfg.run_ns, cfg.quantum_us * US, board)
     faults = parse_fault_specs(cfg.faults)
-    match = Match(cfg, None, sink=_NullSink())  # builds the board's ROM as the match did
+    match = Match(cfg, None, sink=NullSink())  # builds the board's ROM as the match did
     host = BoardHost(board, wiring, cfg.seed, match.rom[board], faults=faults, world_config=match.settings.world)
     comparer = _Comparer(CaptureReader(reader.path), _is_output_of(board), prefix=prefix)
     peers: dict = {}

@@ -14,6 +14,7 @@ from robocon.bus.link import make_link
 from robocon.bus.records import CFG, UART, WIRE, Record
 from robocon.sim.hub import Hub
 from robocon.sim.nodes import LocalNode
+from robocon.sim.playback import NullSink, PlaybackWorld
 from robocon.units import NEVER, US
 
 LCR_8N1 = 0x03
@@ -58,24 +59,11 @@ class _Receiver:
         return None
 
 
-class _World:
-    def step_to(self, _t):
-        pass
-
-    def take_samples(self):
-        return []
-
-
-class _Sink:
-    def write_many(self, _records):
-        pass
-
-
 def _arrivals(quantum_us: int, delivery: str) -> dict:
     links = [make_link({"name": "line", "kind": "uart", "ends": ["tx:COM", "rx:COM"]}, None, 0),
              make_link({"name": "edge", "kind": "wire", "from": "tx:P0", "to": ["rx:P0"]}, None, 0)]
     rx = _Receiver()
-    hub = Hub([LocalNode("tx", _Sender()), LocalNode("rx", rx)], [], links, _World(), _Sink(),
+    hub = Hub([LocalNode("tx", _Sender()), LocalNode("rx", rx)], [], links, PlaybackWorld(), NullSink(),
               quantum_us * US, delivery)
     hub.run(20_000 * US)
     return rx.got
@@ -140,14 +128,14 @@ def test_deliveries_that_land_together_keep_the_order_they_were_sent_in(delivery
              make_link({"name": "b", "kind": "wire", "from": "tx:P1", "to": ["rx:Pb"]}, None, 0)]
     rx = _Order()
     rx.order = []
-    hub = Hub([LocalNode("tx", _TwoEdges()), LocalNode("rx", rx)], [], links, _World(), _Sink(), 1000 * US, delivery)
+    hub = Hub([LocalNode("tx", _TwoEdges()), LocalNode("rx", rx)], [], links, PlaybackWorld(), NullSink(), 1000 * US, delivery)
     hub.run(3000 * US)
     assert rx.order == expected
 
 
 def test_an_unknown_rule_is_refused():
     with pytest.raises(ValueError, match="not one of physical, quantum"):
-        Hub([], [], [], _World(), _Sink(), 1000 * US, "eventually")
+        Hub([], [], [], PlaybackWorld(), NullSink(), 1000 * US, "eventually")
 
 
 # -- the rule in a whole match -----------------------------------------------------------------

@@ -6,6 +6,7 @@ import pytest
 
 from robocon.sim import wiring
 from robocon.sim.match import ConfigError, Match, MatchConfig
+from robocon.sim.playback import NullSink
 
 
 def test_the_default_wiring_names_its_limit_and_why():
@@ -38,15 +39,7 @@ def test_a_bad_lockstep_table_is_a_wiring_error(table, words):
 def test_a_wiring_without_the_table_has_no_limit_beyond_the_kernels(tmp_path):
     w = copy.deepcopy(wiring.load())
     del w["lockstep"]
-    Match(MatchConfig(quantum_us=2000, mode="inprocess", wiring=w), None, sink=_Sink()).close()
+    Match(MatchConfig(quantum_us=2000, mode="inprocess", wiring=w), None, sink=NullSink()).close()
     w["lockstep"] = {"max_quantum_us": 1000, "why": "a test"}
     with pytest.raises(ConfigError, match="max_quantum_us = 1000 us: a test"):
-        Match(MatchConfig(quantum_us=2000, mode="inprocess", wiring=w), None, sink=_Sink())
-
-
-class _Sink:
-    def write_many(self, records):
-        pass
-
-    def close(self, end=None):
-        pass
+        Match(MatchConfig(quantum_us=2000, mode="inprocess", wiring=w), None, sink=NullSink())
