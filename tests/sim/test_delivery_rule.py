@@ -112,11 +112,13 @@ class _TwoEdges:
 class _Order(_Receiver):
     """Keeps every delivery, in the order the hub handed them over."""
 
+    def __init__(self):
+        super().__init__()
+        self.order = []  # (time due, port), as handed over
+
     def run(self, _t1, deliveries):
         self.order.extend((t, port) for t, port, _payload in deliveries)
         return [], NEVER
-
-    order: list
 
 
 @pytest.mark.parametrize("delivery, expected", [
@@ -127,7 +129,6 @@ def test_deliveries_that_land_together_keep_the_order_they_were_sent_in(delivery
     links = [make_link({"name": "a", "kind": "wire", "from": "tx:P0", "to": ["rx:Pa"]}, None, 0),
              make_link({"name": "b", "kind": "wire", "from": "tx:P1", "to": ["rx:Pb"]}, None, 0)]
     rx = _Order()
-    rx.order = []
     hub = Hub([LocalNode("tx", _TwoEdges()), LocalNode("rx", rx)], [], links, PlaybackWorld(), NullSink(), 1000 * US, delivery)
     hub.run(3000 * US)
     assert rx.order == expected
