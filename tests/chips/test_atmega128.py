@@ -223,3 +223,7 @@ def test_timer1_s_counter_counts_in_the_periods_phase_holds_when_stopped_and_ref
     r.TCCR1A, r.TCCR1B = 0x00, 0x02  # mode 0 (normal) with the clock running: not counted by the model
     with pytest.raises(NotModelled, match="only in mode 14"):
         _ = r.TCNT1L
+    r.TCCR1B = 0x00  # stopped in mode 0: what it held is unknown, in mode 14 again too
+    r.TCCR1A, r.TCCR1B = 0x02, 0x18
+    with pytest.raises(NotModelled, match="its count is unknown"):
+        _ = r.TCNT1L

@@ -133,9 +133,12 @@ class Timer1:
     def count(self) -> int:
         """TCNT1 (module docstring): the model's count, held while the clock is stopped."""
         div = self._div()
-        if not div and self._held is not None:
+        if not div:
+            if self._held is None:  # stopped while counting in a mode the model does not count in
+                raise NotModelled("ATmega128 TCNT1: the clock stopped while Timer1 counted in a mode this "
+                                  f"model does not count in (only mode {MODE_FAST_PWM_ICR1}): its count is unknown")
             return self._held
-        if self.mode() != MODE_FAST_PWM_ICR1:  # counting now, or when the clock was stopped
+        if self.mode() != MODE_FAST_PWM_ICR1:
             raise NotModelled(f"ATmega128 TCNT1: Timer1 counts only in mode {MODE_FAST_PWM_ICR1} in this model "
                               f"(the mode is {self.mode()})")
         return self.mcu.now * self.f_cpu // (div * S) % (self.icr + 1)
