@@ -27,8 +27,12 @@ import tempfile
 import time
 from pathlib import Path
 
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+from tests.quick import QUICK_START  # noqa: E402
+
 NAME = "gyro-drift"
-SETS = {"gyro.zero_cal_s": 0.2, "world.referee.start_s": 0.3}  # tests/quick.py's QUICK_START
+SETS = QUICK_START  # a short zeroing and an early start, as the tests run
 CONFIGS = [("pool", 1), ("pool", 2), ("ray", 1), ("ray", 2)]
 
 

@@ -50,7 +50,7 @@ import tempfile
 from contextlib import contextmanager
 from pathlib import Path
 
-from robocon.reproduce.runner import PlanError, Task, run_task
+from robocon.reproduce.runner import PlanError, Task, run_finished, run_task
 
 LOCAL = "local"
 INSTALL = "pip install 'robocon[cluster]'"
@@ -212,7 +212,6 @@ def execute(ray, in_flight: int, tasks: list[Task], progress: bool = True, local
     run stops as a match does, its files kept; a cluster's run in progress is lost with its
     worker's temporary folder."""
     from robocon.sim.progress import ProgressBar
-    from robocon.units import S
 
     # one try a run, as on the pool: a worker that died (out of memory) is the run's failure, not a retry
     remote = ray.remote(num_cpus=1, max_retries=0)(run_shipped)
@@ -239,10 +238,7 @@ def execute(ray, in_flight: int, tasks: list[Task], progress: bool = True, local
                 _keep(tasks[n], files)
                 results[n] = result
                 submit()
-                done_s += tasks[n].duration_s
-                bar.update(round(done_s * S))
-                if result["error"]:
-                    bar.say(f"{tasks[n].out}: {result['error']}")
+                done_s = run_finished(bar, tasks[n], result, done_s)
     except BaseException:
         # a KeyboardInterrupt in each running task first (Ray sends its worker SIGINT, which the
         # run's hub takes as a Ctrl-C: it stops at a quantum boundary and keeps its files), then,

@@ -195,7 +195,6 @@ def execute(tasks: list[Task], workers: int, progress: bool = True) -> list[dict
     folder (a signal to this process alone lets them run to their end; forwarding it would be a
     second signal to a run that had its own, which stops a match at once, not cleanly)."""
     from robocon.sim.progress import ProgressBar
-    from robocon.units import S
 
     results = [None] * len(tasks)
     total_s = sum(t.duration_s for t in tasks)
@@ -210,15 +209,24 @@ def execute(tasks: list[Task], workers: int, progress: bool = True) -> list[dict
                 for future in as_completed(futures):
                     n = futures[future]
                     results[n] = future.result()
-                    done_s += tasks[n].duration_s
-                    bar.update(round(done_s * S))
-                    if results[n]["error"]:
-                        bar.say(f"{tasks[n].out}: {results[n]['error']}")
+                    done_s = run_finished(bar, tasks[n], results[n], done_s)
         except BaseException:
             stopped.set()
             pool.shutdown(wait=True, cancel_futures=True)
             raise
     return results
+
+
+def run_finished(bar, task, result: dict, done_s: float) -> float:
+    """A campaign's progress when ``task`` has finished (the local pool's and Ray's): the bar moved on
+    by its virtual length, a failed run said; returns the virtual seconds done so far."""
+    from robocon.units import S
+
+    done_s += task.duration_s
+    bar.update(round(done_s * S))
+    if result["error"]:
+        bar.say(f"{task.out}: {result['error']}")
+    return done_s
 
 
 def _check(workers: int, seed: int) -> None:

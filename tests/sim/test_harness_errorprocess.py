@@ -599,5 +599,6 @@ def test_master_spi_sees_a_load_when_the_runs_delivery_rule_has_delivered_it(del
     miso = h.master_spi("nav_ssp", "main", [0], h.now).miso
     if delivery == "physical":
         assert miso == [loaded[0]]
-    else:  # as far as the master knows, nothing new is loaded
-        assert miso != [loaded[0]]
+    else:  # as far as the master knows, nothing new is loaded: MISO repeats the line's last word, the
+        # master's seventh shifted back during the eighth (under one select each word returns one late)
+        assert miso == [words[-2]] != [loaded[0]]
