@@ -132,13 +132,19 @@ class SerialPort:
         import serial
 
         try:
-            self.port.timeout = timeout
+            if self.port.timeout != timeout:  # pyserial reconfigures the port at every assignment
+                self.port.timeout = timeout
             waiting = self.port.in_waiting
             return self.port.read(max(1, waiting))
         except (serial.SerialException, OSError) as exc:
             if self.HANGUP in str(exc):
                 raise PortClosed(f"--port {self.name}: the other end closed the port") from None
             raise PortError(f"--port {self.name}: {exc}") from None
+
+    def fileno(self) -> int:
+        """The port's descriptor (a device's, a socket's); io.UnsupportedOperation (an OSError)
+        for one without (``loop://``)."""
+        return self.port.fileno()
 
     def wait_for_peer(self, say=None) -> None:
         """A device or URL needs no one to open it."""
@@ -174,6 +180,9 @@ class PtyPort:
 
     def configure(self, baud: int, lcr: int) -> None:
         """A pseudo-terminal has no line rate: the bytes pass at once, at any baud."""
+
+    def fileno(self) -> int:
+        return self.fd
 
     def peer_open(self) -> bool:
         return not any(ev & select.POLLHUP for _fd, ev in self._poll.poll(0))
@@ -227,7 +236,7 @@ class PtyPort:
                 return os.read(self.fd, 4096)
             except OSError as exc:
                 if exc.errno != errno.EIO:  # EIO: the program closed the slave; another may open it
-                    raise
+                    raise PortError(f"--port pty: {self.slave_path}: {exc.strerror}") from None
         if events and timeout > 0:  # no one has the slave open (POLLHUP at once): do not spin
             time.sleep(min(timeout, 0.01))
         return b""

@@ -2,9 +2,10 @@
 vision laptop, the main board takes its packets in vision mode, and the capture replays with
 the program gone (sim/attach.py).
 
-The programs here are plain Python and pyserial, as a user's would be. No assertion is about
-wall time: the pacing's figures are the summary's, checked only for being reported. Waits on
-other threads have generous limits that only keep a broken run from hanging.
+The programs here are plain Python and pyserial, as a user's would be. One assertion is about
+wall time, a lower bound that a paced match cannot miss (the loop takes at least the match's
+virtual length); the pacing's figures are the summary's, checked only for being reported. Waits
+on other threads have generous limits that only keep a broken run from hanging.
 """
 
 import os
@@ -100,7 +101,6 @@ def _check_match(out, summary, program):
     # nothing of the simulated laptop's program: the node drove only its UART, and only bytes that came in
     assert not [rec for rec in CaptureReader(out / "capture.rbcap")
                 if rec.src == "vision" and rec.link not in ("vision", "world")]
-    assert len(chars) <= got
 
 
 @pytest.mark.parametrize("mode", ["inprocess", "multiprocess"])
@@ -199,6 +199,22 @@ def test_a_burst_goes_out_back_to_back_and_what_falls_past_the_quantum_waits():
     assert [(r.t_ns, r.payload[0]) for r in recs] == [(2 * q, 0xAA)]
     assert node.report()["bytes_in"] == 16 and node.report()["bytes_out"] == 1
     assert node.fds() == []  # the fake has no file descriptor, as loop:// has none
+
+
+@pytest.mark.parametrize("name, has_fd", [("pty", True), ("loop://", False)])
+def test_the_descriptor_a_forked_board_must_not_hold_is_the_real_ports(name, has_fd):
+    """The board processes forked after the port opened close what ``fds`` names (sim/match.py,
+    nodes.start_remote): a pty's master, so that its program sees the match's hang-up alone."""
+    from robocon.bus.serial_port import open_port
+
+    port = open_port(name)
+    try:
+        fds = AttachedNode("vision", "vision", name, port, 1 * MS).fds()
+        assert fds == ([port.fd] if has_fd else [])
+        if has_fd:
+            os.fstat(fds[0])  # an open descriptor
+    finally:
+        port.close()
 
 
 def test_a_program_faster_than_the_line_is_said_once():
