@@ -376,6 +376,7 @@ class Match:
         if cfg.mode == "inprocess":
             self.watchdog = Watchdog(cfg.watchdog_s)
             self.watchdog.start()
+        ports = [fd for host in self.attached.values() for fd in host.fds()]  # what a forked board must close
         for name in sorted(self.wiring["boards"]):
             if name in self.playback:  # a replay: what the attached node sent, from the capture
                 self.boards.append(LocalNode(name, self.playback[name]))
@@ -396,7 +397,6 @@ class Match:
                     raise firmware_error(name, 0, exc) from None
                 self.boards.append(LocalNode(name, host, self.watchdog))
             else:
-                ports = [fd for host in self.attached.values() for fd in host.fds()]
                 self.boards.append(start_remote(name, make, cfg.watchdog_s, self.boards, ports))
         for node in self.boards:
             if node.remote:
@@ -536,7 +536,7 @@ def run_match(cfg: MatchConfig, progress=None, notice=None, pty_path=None) -> di
         log.close()
         if isinstance(exc, KeyboardInterrupt):
             signum = getattr(exc, "signum", signal.SIGINT)
-            match.close({"reason": "stopped", "t_ns": 0, "signal": signal.Signals(signum).name, "clean": True})
+            match.close(_stopped_record(0, signal.Signals(signum).name, True))
         else:
             match.close({"reason": "error", "t_ns": 0})
         raise
@@ -619,8 +619,13 @@ def _end_record(hub: Hub, fault: BoardFault | None, stopped: Stopped | None) -> 
         return {"reason": "board_failure", "t_ns": hub.now, "board": fault.board, "fault_t_ns": fault.t_ns,
                 "cause": fault.cause, "kind": fault.kind}
     if stopped is not None:
-        return {"reason": "stopped", "t_ns": hub.now, "signal": stopped.signal_name, "clean": stopped.clean}
+        return _stopped_record(hub.now, stopped.signal_name, stopped.clean)
     return {"reason": "complete", "t_ns": hub.now}
+
+
+def _stopped_record(t_ns: int, signal_name: str, clean: bool) -> dict:
+    """The end record of a match stopped by a signal (``clean``: on a quantum boundary)."""
+    return {"reason": "stopped", "t_ns": t_ns, "signal": signal_name, "clean": clean}
 
 
 def _summary(cfg: MatchConfig, match: Match, referee, start_pose, estimated, walls, capture_path: Path,
