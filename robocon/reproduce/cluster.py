@@ -41,6 +41,7 @@ instead is no use: past it Ray's core terminates the process.
 Ray is an optional extra (``pip install 'robocon[cluster]'``), imported here only.
 """
 
+import contextlib
 import dataclasses
 import logging
 import os
@@ -82,9 +83,10 @@ def _connect_bounds(address: str):
 
 def _import_ray():
     try:
+        import psutil  # noqa: F401  (the local Ray's processes reaped: _shutdown_local)
         import ray
-    except ImportError:
-        raise ClusterError(f"--ray needs Ray, an optional extra: {INSTALL}") from None
+    except ImportError as exc:
+        raise ClusterError(f"--ray needs {exc.name}, of an optional extra: {INSTALL}") from None
     return ray
 
 
@@ -113,7 +115,7 @@ def _connect(ray, address: str, workers: int | None) -> None:
                 ray.init(address=LOCAL, num_cpus=workers, include_dashboard=False,
                          object_store_memory=OBJECT_STORE_BYTES, **quiet)
             except SystemExit:  # a SIGTERM while Ray starts: its own handler exits, silently, with 15
-                ray.shutdown()
+                _shutdown_local(ray)
                 if callable(sigterm):
                     sigterm(signal.SIGTERM, None)  # the CLI's: raises, and it says what it kept (143)
                 raise
@@ -148,7 +150,52 @@ def session(address: str, workers: int | None):
     try:
         yield ray, workers or max(1, int(ray.cluster_resources().get("CPU", 1)))
     finally:
-        ray.shutdown()  # a local Ray stops; a cluster is only left
+        if address == LOCAL:
+            _shutdown_local(ray)
+        else:
+            ray.shutdown()  # a cluster is only left
+
+
+#: how long (wall s) the local Ray's processes get to go after ray.shutdown, then after SIGTERM
+REAP_S = (1.0, 5.0)
+
+
+def _local_ray_processes(ray) -> list:
+    """The processes of the Ray this process started: its children that name the Ray's session
+    folder in their arguments (the GCS, the raylet, the monitors: each does) and all theirs (the
+    raylet's agents and workers). Not every child: a program that runs campaigns in process may
+    have its own, and a second local Ray has its own session folder."""
+    import psutil
+
+    try:
+        session = ray._private.worker.global_worker.node.get_session_dir_path()
+    except AttributeError:  # a Ray whose internals moved: nothing reaped, as ray.shutdown alone
+        return []
+    mine = []
+    for child in psutil.Process().children():
+        with contextlib.suppress(psutil.Error):
+            if any(session in arg for arg in child.cmdline()):
+                mine += [child, *child.children(recursive=True)]
+    return mine
+
+
+def _shutdown_local(ray) -> None:
+    """ray.shutdown, and no process of the local Ray left behind: it stops the processes it started
+    (the GCS, the raylet), but the raylet's agents (DashboardAgent, RuntimeEnvAgent) find their
+    parent gone only when they next look, up to a minute later, orphans of a campaign that has
+    ended; so what is left of them after REAP_S[0] is terminated, and after REAP_S[1] more killed."""
+    import psutil
+
+    procs = _local_ray_processes(ray)
+    ray.shutdown()
+    _, alive = psutil.wait_procs(procs, timeout=REAP_S[0])
+    for proc in alive:
+        with contextlib.suppress(psutil.Error):
+            proc.terminate()
+    _, alive = psutil.wait_procs(alive, timeout=REAP_S[1])
+    for proc in alive:
+        with contextlib.suppress(psutil.Error):
+            proc.kill()
 
 
 def run_shipped(task: Task, in_place: bool = False) -> tuple[dict, dict]:
@@ -243,10 +290,15 @@ def execute(ray, in_flight: int, tasks: list[Task], progress: bool = True, local
         # a KeyboardInterrupt in each running task first (Ray sends its worker SIGINT, which the
         # run's hub takes as a Ctrl-C: it stops at a quantum boundary and keeps its files), then,
         # after CANCEL_GRACE_S of wall time, the worker killed under what is still running
-        for ref in pending:
+        # Only what has not finished is cancelled: Ray 2.61's core can abort the driver when a
+        # cancel meets a task's reply being taken in ("Check failed: it != submissible_tasks_.end()
+        # Tried to complete task that was not pending"; ray-project/ray#54798 mended the retry
+        # side of that race, not this one), and a force cancel of a finished task is no use.
+        _, running = ray.wait(list(pending), num_returns=len(pending), timeout=0)
+        for ref in running:
             ray.cancel(ref)
-        ray.wait(list(pending), num_returns=len(pending), timeout=CANCEL_GRACE_S)
-        for ref in pending:
+        _, running = ray.wait(running, num_returns=len(running), timeout=CANCEL_GRACE_S)
+        for ref in running:
             ray.cancel(ref, force=True)
         raise
     return results

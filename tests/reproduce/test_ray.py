@@ -73,6 +73,21 @@ def test_a_local_ray_gives_the_pool_s_table_and_files(capsys, tmp_path, pool, mo
     _same_runs(pool, ray)
 
 
+def test_a_campaign_in_process_leaves_its_caller_s_own_children_alone(capsys, tmp_path):
+    """The driver reaps what is left of its local Ray, not every child of the process it runs in
+    (a program that runs a campaign in process, as this test does, may have its own)."""
+    own = subprocess.Popen(["sleep", "300"])
+    try:
+        code, _, err = _run(capsys, "reproduce", NAME, "--runs", "1", "--no-progress", "--duration-scale", "0.01",
+                            *[a for k, v in QUICK_START.items() for a in ("--set", f"{k}={v}")],
+                            "--ray", "local", "--workers", "1", "--out", str(tmp_path))
+        assert code == 0, err
+        assert own.poll() is None
+    finally:
+        own.kill()
+        own.wait()
+
+
 def test_without_ray_the_option_says_how_to_get_it(capsys, tmp_path, monkeypatch):
     monkeypatch.setitem(sys.modules, "ray", None)  # `import ray` raises ImportError
     code, _, err = _run(capsys, "reproduce", *ARGS, "--ray", "local", "--out", str(tmp_path / "out"))
