@@ -179,6 +179,8 @@ def _cmd_match(args) -> int:
     paced = ""
     if "pacing" in summary:
         paced = f", paced to the wall clock, at worst {summary['pacing']['worst_lag_s']:g} s behind it"
+    if summary["referee"].get("decided_t_ns") is not None:
+        paced += ", ended at the take world.referee.end_after_takes asks for"
     print(
         f"match done: {summary['duration_s']:g} s virtual in {summary['wall_s']:g} s wall "
         f"({summary['realtime_factor']}x real time{paced}); final pose true {pose}, estimated {est}; "

@@ -67,3 +67,28 @@ def test_without_the_gripper_servos_line_the_grip_fails(tmp_path):
                               scenario=_scenario(tmp_path, 2100.0), settings=QUIET))
     assert s["boards"]["main"]["works"] == {"done": 1, "failed": 1}
     assert s["referee"]["score"]["own"] == 0
+
+
+def test_a_run_asked_to_end_at_its_take_ends_there_and_replays(tmp_path):
+    """world.referee.end_after_takes = 1 (a pick-up trial's set-up): the run ends at the quantum
+    boundary where the referee judged the take, at most one of its sample periods after the
+    take; the capture's end record says so, and the capture replays identically to that end."""
+    from robocon.bus.capture import CaptureReader
+    from robocon.sim.replay import replay
+    from robocon.sim.worldlog import sample_period
+    from robocon.units import MS, S
+
+    out = tmp_path / "out"
+    s = run_match(MatchConfig(duration_s=11.0, mode="inprocess", out=str(out), scenario=_scenario(tmp_path, 2100.0),
+                              settings={**QUIET, "world.referee.end_after_takes": 1}))
+    take = next(e["t_ns"] for e in s["referee"]["timeline"] if e["event"] == "take")
+    ended = s["referee"]["decided_t_ns"]
+    assert take <= ended < take + sample_period(1 * MS)  # the default quantum: 1 ms
+    assert round(s["duration_s"] * S) == ended < 11 * S
+    assert s["boards"]["mech"]["action"] == "grip"  # the stow that follows never began
+    reader = CaptureReader(out / "capture.rbcap")
+    for _ in reader:
+        pass
+    assert reader.end["reason"] == "decided" and reader.end["t_ns"] == ended
+    result = replay(out / "capture.rbcap")
+    assert result.identical and result.compared > 1000 and "end_after_takes" in result.ending

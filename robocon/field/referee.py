@@ -33,6 +33,9 @@ SECTION = Section("world.referee", {
                            "(50 ms), more than the main board's control period it is polled at",
                 at_least(MIN_PRESS_S)),
     "place_points": (0, "points", "assumed: the thesis scores a block when it is taken (2.1.3, 7.2.1)"),
+    "end_after_takes": (0, "blocks", "ours: a run ends once the referee has seen our robot take this many "
+                                     "blocks (a pick-up trial's outcome is then decided, Table 5.2); 0: it "
+                                     "lasts its duration", at_least(0)),
 })
 REFEREE_DEFAULTS = SECTION.defaults
 
@@ -60,6 +63,8 @@ class Referee:
         self._retries_seen = 0  # world.retries already logged
         self._scored: set[str] = set()
         self._ended = False
+        self._own_takes = 0
+        self.decided_ns = None  # when our robot's end_after_takes-th take was judged, if it was
         self._points = {b.name: b.points for b in field.blocks}
 
     def side_of(self, world, robot: str) -> str:
@@ -86,6 +91,10 @@ class Referee:
             if e["event"] == "take" and e["block"] not in self._scored:
                 self._scored.add(e["block"])
                 pts = self._points[e["block"]]
+            if e["event"] == "take" and e["robot"] == "robot":
+                self._own_takes += 1
+                if self._own_takes == self.config["end_after_takes"]:
+                    self.decided_ns = t_ns
             elif e["event"] == "place":
                 x, y = e["at"]
                 zone = next((z.name for z in self.field.zones if z.kind == "basket" and z.owner == side and z.contains(x, y)), None)

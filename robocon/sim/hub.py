@@ -82,9 +82,15 @@ class Hub:
             node.clock = self._reached  # a board's death is reported at the time the match reached
         self._watch = DeathWatch(remote) if remote else None
         self.stop_signal = None  # set by request_stop; run() stops before the next quantum
+        self.finished = False  # set by finish; run() returns before the next quantum
 
     def _reached(self) -> int:
         return self.now
+
+    def finish(self) -> None:
+        """End ``run`` before its next quantum, as if it had reached its time: the run is over
+        (its outcome decided), not stopped."""
+        self.finished = True
 
     def request_stop(self, signum: int) -> None:
         """Ask ``run`` to stop before its next quantum (safe to call from a signal handler)."""
@@ -120,7 +126,7 @@ class Hub:
         q = self.quantum
         watch = self._watch
         try:
-            while self.now < t_stop:
+            while self.now < t_stop and not self.finished:
                 if self.stop_signal is not None:
                     raise Stopped(self.stop_signal, self.now)
                 self.step(self.now + q, defer=True)

@@ -490,6 +490,8 @@ class _Recorder:
         events = self.referee.update(t, self.world)
         if events:
             self.log.referee(events)
+            if self.referee.decided_ns is not None:
+                self.match.hub.finish()  # world.referee.end_after_takes: the run's outcome is decided
 
     def finish(self, final_traces: dict) -> None:
         """Close the log at the world's last time: a last world sample and a last trace
@@ -620,6 +622,8 @@ def _end_record(hub: Hub, fault: BoardFault | None, stopped: Stopped | None) -> 
                 "cause": fault.cause, "kind": fault.kind}
     if stopped is not None:
         return _stopped_record(hub.now, stopped.signal_name, stopped.clean)
+    if hub.finished:
+        return {"reason": "decided", "t_ns": hub.now}
     return {"reason": "complete", "t_ns": hub.now}
 
 
@@ -651,6 +655,8 @@ def _summary(cfg: MatchConfig, match: Match, referee, start_pose, estimated, wal
         "referee": {
             "contest_length_s": referee.config["duration_s"],
             "ended": referee.over,
+            # world.referee.end_after_takes: when the run's outcome was decided and it ended (or None)
+            "decided_t_ns": referee.decided_ns,
             "score": referee.score(),
             "timeline": referee.events(),
         },

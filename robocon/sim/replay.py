@@ -271,6 +271,9 @@ def _ending(end: dict | None, comparer: _Comparer, run_ns: int) -> str:
         return ""
     if reason == "stopped":
         return f"{length} (of {fmt_time(run_ns)}): the match was stopped by {end['signal']}"
+    if reason == "decided":
+        return (f"{length} (of {fmt_time(run_ns)}): the run ended when the referee had seen the takes "
+                "world.referee.end_after_takes asks for")
     if reason == "board_failure":
         why = f"board {end['board']} failed at {fmt_time(end['fault_t_ns'])}: {end['cause']}"
         if end.get("kind") != FIRMWARE:
