@@ -40,9 +40,12 @@ action = "stow"
 def test_the_jaw_takes_the_block_it_stops_on_and_not_one_it_stops_short_of(tmp_path, stop_x, taken):
     """The jaw's middle is 350 + 250 = 600 mm ahead of the rotation centre: stopped at x = 2100
     it is on the block (1500); stopped at 2250 it is 150 mm short, beyond the fingers' 60 mm:
-    the jaw shuts on nothing, the mechanism board reports failed and the route stops there."""
+    the jaw shuts on nothing, the mechanism board reports failed and the route stops there.
+    The miss runs as a pick-up trial does (world.referee.end_after_takes = 1): without a take,
+    its whole length."""
+    settings = QUIET if taken else {**QUIET, "world.referee.end_after_takes": 1}
     s = run_match(MatchConfig(duration_s=11.0, mode="inprocess", out=str(tmp_path / "out"),
-                              scenario=_scenario(tmp_path, stop_x), settings=QUIET))
+                              scenario=_scenario(tmp_path, stop_x), settings=settings))
     main, mech = s["boards"]["main"], s["boards"]["mech"]
     timeline = s["referee"]["timeline"]
     if taken:
@@ -58,6 +61,7 @@ def test_the_jaw_takes_the_block_it_stops_on_and_not_one_it_stops_short_of(tmp_p
         assert main["works"] == {"done": 1, "failed": 1} and main["motion"] == "work failed"
         assert mech["state"] == "failed" and mech["failures"] == 1
         assert [e for e in timeline if e["event"] == "take"] == []
+        assert s["duration_s"] == 11.0 and s["referee"]["decided_t_ns"] is None
 
 
 def test_without_the_gripper_servos_line_the_grip_fails(tmp_path):

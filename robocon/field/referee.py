@@ -63,8 +63,8 @@ class Referee:
         self._retries_seen = 0  # world.retries already logged
         self._scored: set[str] = set()
         self._ended = False
-        self._own_takes = 0
-        self.decided_ns = None  # when our robot's end_after_takes-th take was judged, if it was
+        self._own_taken: set[str] = set()  # the blocks our robot has taken
+        self.decided_ns = None  # when our robot's end_after_takes-th block's take was judged, if it was
         self._points = {b.name: b.points for b in field.blocks}
 
     def side_of(self, world, robot: str) -> str:
@@ -91,9 +91,9 @@ class Referee:
             if e["event"] == "take" and e["block"] not in self._scored:
                 self._scored.add(e["block"])
                 pts = self._points[e["block"]]
-            if e["event"] == "take" and e["robot"] == "robot":
-                self._own_takes += 1
-                if self._own_takes == self.config["end_after_takes"]:
+            if e["event"] == "take" and e["robot"] == "robot" and e["block"] not in self._own_taken:
+                self._own_taken.add(e["block"])
+                if len(self._own_taken) == self.config["end_after_takes"]:
                     self.decided_ns = t_ns
             elif e["event"] == "place":
                 x, y = e["at"]

@@ -86,7 +86,7 @@ def _import_ray():
         import psutil  # noqa: F401  (the local Ray's processes reaped: _shutdown_local)
         import ray
     except ImportError as exc:
-        raise ClusterError(f"--ray needs {exc.name}, of an optional extra: {INSTALL}") from None
+        raise ClusterError(f"--ray needs {exc.name or 'Ray'}, of an optional extra: {INSTALL}") from None
     return ray
 
 
@@ -111,11 +111,12 @@ def _connect(ray, address: str, workers: int | None) -> None:
     sigterm = signal.getsignal(signal.SIGTERM)  # ray.init puts its own (sys.exit): the CLI's says what it kept
     try:
         if address == LOCAL:  # "local": a new Ray here, even with RAY_ADDRESS set
+            before = _children()
             try:
                 ray.init(address=LOCAL, num_cpus=workers, include_dashboard=False,
                          object_store_memory=OBJECT_STORE_BYTES, **quiet)
             except SystemExit:  # a SIGTERM while Ray starts: its own handler exits, silently, with 15
-                _shutdown_local(ray)
+                _shutdown_local(ray, started_after=before)
                 if callable(sigterm):
                     sigterm(signal.SIGTERM, None)  # the CLI's: raises, and it says what it kept (143)
                 raise
@@ -160,33 +161,52 @@ def session(address: str, workers: int | None):
 REAP_S = (1.0, 5.0)
 
 
-def _local_ray_processes(ray) -> list:
+def _children() -> set:
+    import psutil
+
+    return {child.pid for child in psutil.Process().children()}
+
+
+def _session_folder(ray) -> str | None:
+    """The local Ray's session folder, once ray.init has made its node (None before that)."""
+    worker = ray._private.worker
+    node = getattr(worker.global_worker, "node", None) or getattr(worker, "_global_node", None)
+    return node.get_session_dir_path() if node is not None else None
+
+
+def _local_ray_processes(ray, started_after: set | None = None) -> list:
     """The processes of the Ray this process started: its children that name the Ray's session
     folder in their arguments (the GCS, the raylet, the monitors: each does) and all theirs (the
     raylet's agents and workers). Not every child: a program that runs campaigns in process may
-    have its own, and a second local Ray has its own session folder."""
+    have its own, and a second local Ray has its own session folder. A Ray stopped while
+    ray.init was still making its node has no session folder yet: then its processes are the
+    children that appeared since ``started_after`` (the children before ray.init)."""
     import psutil
 
     try:
-        session = ray._private.worker.global_worker.node.get_session_dir_path()
-    except AttributeError:  # a Ray whose internals moved: nothing reaped, as ray.shutdown alone
+        session = _session_folder(ray)
+    except AttributeError:  # a Ray whose internals moved: only what appeared during ray.init, if known
+        session = None
+    if session is None and started_after is None:
         return []
     mine = []
     for child in psutil.Process().children():
         with contextlib.suppress(psutil.Error):
-            if any(session in arg for arg in child.cmdline()):
+            if (any(session in arg for arg in child.cmdline()) if session is not None
+                    else child.pid not in started_after):
                 mine += [child, *child.children(recursive=True)]
     return mine
 
 
-def _shutdown_local(ray) -> None:
+def _shutdown_local(ray, started_after: set | None = None) -> None:
     """ray.shutdown, and no process of the local Ray left behind: it stops the processes it started
     (the GCS, the raylet), but the raylet's agents (DashboardAgent, RuntimeEnvAgent) find their
     parent gone only when they next look, up to a minute later, orphans of a campaign that has
-    ended; so what is left of them after REAP_S[0] is terminated, and after REAP_S[1] more killed."""
+    ended; so what is left of them after REAP_S[0] is terminated, and after REAP_S[1] more killed.
+    ``started_after``: the children before ray.init, for a Ray stopped while it was starting."""
     import psutil
 
-    procs = _local_ray_processes(ray)
+    procs = _local_ray_processes(ray, started_after)
     ray.shutdown()
     _, alive = psutil.wait_procs(procs, timeout=REAP_S[0])
     for proc in alive:
@@ -293,11 +313,13 @@ def execute(ray, in_flight: int, tasks: list[Task], progress: bool = True, local
         # Only what has not finished is cancelled: Ray 2.61's core can abort the driver when a
         # cancel meets a task's reply being taken in ("Check failed: it != submissible_tasks_.end()
         # Tried to complete task that was not pending"; ray-project/ray#54798 mended the retry
-        # side of that race, not this one), and a force cancel of a finished task is no use.
-        _, running = ray.wait(list(pending), num_returns=len(pending), timeout=0)
+        # side of that race, not this one). The finished tasks the loop had not yet taken are
+        # most of that risk; a reply that comes between the wait and the cancel still meets it.
+        # fetch_local=False: a cluster's finished task counts as finished where its result is.
+        _, running = ray.wait(list(pending), num_returns=len(pending), timeout=0, fetch_local=False)
         for ref in running:
             ray.cancel(ref)
-        _, running = ray.wait(running, num_returns=len(running), timeout=CANCEL_GRACE_S)
+        _, running = ray.wait(running, num_returns=len(running), timeout=CANCEL_GRACE_S, fetch_local=False)
         for ref in running:
             ray.cancel(ref, force=True)
         raise

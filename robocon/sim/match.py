@@ -470,6 +470,7 @@ class _Recorder:
         self.match, self.world, self.log, self.referee, self.period = match, match.world, log, referee, period_ns
         self.traced = []
         self.next_t = period_ns
+        self.closing = False  # in finish(): the run is over, whatever the referee decides
 
     def begin(self) -> None:
         """After the boards have started: the sample at time 0."""
@@ -490,12 +491,13 @@ class _Recorder:
         events = self.referee.update(t, self.world)
         if events:
             self.log.referee(events)
-            if self.referee.decided_ns is not None:
+            if self.referee.decided_ns is not None and not self.closing:
                 self.match.hub.finish()  # world.referee.end_after_takes: the run's outcome is decided
 
     def finish(self, final_traces: dict) -> None:
         """Close the log at the world's last time: a last world sample and a last trace
         sample (from the board's report) if the sampling grid did not end there."""
+        self.closing = True
         t = self.world.time_ns
         if self.log.last_world_t != t:
             self.sample(t)
@@ -576,6 +578,9 @@ def run_match(cfg: MatchConfig, progress=None, notice=None, pty_path=None) -> di
     made = {"capture": CAPTURE_NAME, "world_log": worldlog.WORLDLOG_NAME}
     walls = (wall_start, wall_loop, wall_end)
     summary = _summary(cfg, match, referee, start_pose, estimated, walls, capture_path, made)
+    # world.referee.end_after_takes: when the run's outcome was decided and it ended there (or None; a
+    # take judged only in the closing sample, after the run reached its length, ended nothing)
+    summary["referee"]["decided_t_ns"] = referee.decided_ns if end["reason"] == "decided" else None
     # each firmware's variables of interest (its report()), as JSON values: what the file holds
     summary["boards"] = json.loads(json.dumps(reports))
     if pacer is not None:
@@ -655,8 +660,6 @@ def _summary(cfg: MatchConfig, match: Match, referee, start_pose, estimated, wal
         "referee": {
             "contest_length_s": referee.config["duration_s"],
             "ended": referee.over,
-            # world.referee.end_after_takes: when the run's outcome was decided and it ended (or None)
-            "decided_t_ns": referee.decided_ns,
             "score": referee.score(),
             "timeline": referee.events(),
         },

@@ -48,7 +48,7 @@ WIRING = Section("wiring", {
 #: Settings added after captures were made without them: name -> the value such a capture ran with
 #: (a replay of a capture whose header does not record the setting runs that value, and does not
 #: count it as changed).
-INTRODUCED = {"wiring.lockstep.delivery": "quantum"}
+INTRODUCED = {"wiring.lockstep.delivery": "quantum", "world.referee.end_after_takes": 0}
 
 
 def _world_sections() -> list[Section]:

@@ -76,9 +76,9 @@ def test_nothing_scores_before_the_start_and_the_operator_presses_start_then():
     assert start == [(0, (1,)), (100 * MS, (0,)), (150 * MS, (1,))]  # active low: pressed pulls it to 0
 
 
-def test_end_after_takes_counts_our_robot_s_takes_only():
-    """world.referee.end_after_takes: decided when the referee judges our robot's Nth take, a
-    rival's take not counted; 0 (the default) never decides."""
+def test_end_after_takes_counts_the_blocks_our_robot_takes():
+    """world.referee.end_after_takes: decided when the referee judges our robot's take of its Nth
+    block, a rival's take and a block taken again not counted; 0 (the default) never decides."""
     from types import SimpleNamespace
 
     field = World({}, seed=0).field
@@ -87,7 +87,9 @@ def test_end_after_takes_counts_our_robot_s_takes_only():
     stand_in = SimpleNamespace(block_log=log, retries=[], others={"rival_auto": SimpleNamespace(side="rival")})
     ref = Referee(field, {"start_s": 0.0, "end_after_takes": 2})
     never = Referee(field, {"start_s": 0.0})
-    for t_ms, robot, block in [(100, "robot", blocks[0]), (200, "rival_auto", blocks[1]), (300, "robot", blocks[2])]:
+    takes = [(100, "robot", blocks[0]), (150, "robot", blocks[0]), (200, "rival_auto", blocks[1]),
+             (300, "robot", blocks[2])]
+    for t_ms, robot, block in takes:
         log.append({"t_ns": t_ms * MS, "event": "take", "robot": robot, "block": block})
         ref.update(t_ms * MS + 10 * MS, stand_in)
         never.update(t_ms * MS + 10 * MS, stand_in)

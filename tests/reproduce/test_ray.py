@@ -177,8 +177,10 @@ def test_sigterm_stops_a_ray_campaign_in_one_line_its_runs_stopped_and_ray_gone(
     """SIGTERM to the campaign: exit 143, one line; each running task is cancelled as a Ctrl-C
     stops a match (Ray sends its worker SIGINT), so each local run keeps its folder, stopped; no
     process of the local Ray is left."""
+    import contextlib
     import signal
 
+    psutil = pytest.importorskip("psutil")
     out = tmp_path / "out"
     argv = [str(Path(sys.executable).parent / "robocon"), "reproduce", NAME, "--runs", "2", "--workers", "2",
             "--no-progress", "--duration-scale", "0.05", "--ray", "local", "--out", str(out),
@@ -190,6 +192,8 @@ def test_sigterm_stops_a_ray_campaign_in_one_line_its_runs_stopped_and_ray_gone(
         while not all(p.exists() and p.stat().st_size > 40_000 for p in logs):
             assert proc.poll() is None and time.monotonic() < give_up, "the runs never got going"
             time.sleep(0.05)
+        ray_procs = psutil.Process(proc.pid).children(recursive=True)  # this campaign's Ray, not another's
+        assert any("raylet" in " ".join(p.cmdline()) for p in ray_procs)
         proc.send_signal(signal.SIGTERM)
         _, err = proc.communicate(timeout=60)
     finally:
@@ -200,5 +204,11 @@ def test_sigterm_stops_a_ray_campaign_in_one_line_its_runs_stopped_and_ray_gone(
     assert "Traceback" not in err
     for log in logs:
         assert json.loads((log.parent / "summary.json").read_text())["stopped"]["signal"] == "SIGINT"
-    left = subprocess.run(["pgrep", "-f", f"ray::.*|raylet.*{tmp_path}"], capture_output=True, text=True).stdout
-    assert not left.strip()
+
+    def alive(p) -> bool:  # is_running: the same process, not a pid used again
+        with contextlib.suppress(psutil.NoSuchProcess):
+            return p.is_running() and p.status() != psutil.STATUS_ZOMBIE
+        return False
+
+    left = [p for p in ray_procs if alive(p)]
+    assert not left, [(p.pid, p.name()) for p in left]

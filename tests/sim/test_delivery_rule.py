@@ -178,13 +178,15 @@ def test_a_capture_made_before_the_setting_is_replayed_under_the_rule_it_ran():
     config = {k: getattr(MatchConfig(), k) for k in MatchConfig().simulated()}
     config["settings"] = {"main.localisation": "none"}
     old = {"config": config, "wiring": {}, "settings": {"main.localisation": "none"}}
+    from robocon.sim.settings import INTRODUCED
+
     cfg = replay_mod._config(old)
-    assert cfg.settings == {"wiring.lockstep.delivery": "quantum", "main.localisation": "none"}
+    assert cfg.settings == {**INTRODUCED, "wiring.lockstep.delivery": "quantum", "main.localisation": "none"}
     new = {**old, "settings": {"main.localisation": "none", "wiring.lockstep.delivery": "physical"},
            "config": {**config, "settings": {"wiring.lockstep.delivery": "physical"}}}
-    assert replay_mod._config(new).settings == {"wiring.lockstep.delivery": "physical"}
-    # what a replay calls changed: not the setting the old header never had, if it runs the old rule
-    today = SimpleNamespace(settings=SimpleNamespace(values={"main.localisation": "none",
+    assert replay_mod._config(new).settings == {**INTRODUCED, "wiring.lockstep.delivery": "physical"}
+    # what a replay calls changed: not the settings the old header never had, if it runs their old values
+    today = SimpleNamespace(settings=SimpleNamespace(values={**INTRODUCED, "main.localisation": "none",
                                                              "wiring.lockstep.delivery": "quantum"}))
     assert replay_mod._settings_changed(old, today) == ()
     today.settings.values["wiring.lockstep.delivery"] = "physical"
