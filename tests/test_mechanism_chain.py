@@ -76,7 +76,8 @@ def test_without_the_gripper_servos_line_the_grip_fails(tmp_path):
 def test_a_run_asked_to_end_at_its_take_ends_there_and_replays(tmp_path):
     """world.referee.end_after_takes = 1 (a pick-up trial's set-up): the run ends at the quantum
     boundary where the referee judged the take, at most one of its sample periods after the
-    take; the capture's end record says so, and the capture replays identically to that end."""
+    take; the capture's end record says so, the capture replays identically to that end, and
+    multi-process mode ends at the same boundary with the same bytes."""
     from robocon.bus.capture import CaptureReader
     from robocon.sim.replay import replay
     from robocon.sim.worldlog import sample_period
@@ -96,3 +97,7 @@ def test_a_run_asked_to_end_at_its_take_ends_there_and_replays(tmp_path):
     assert reader.end["reason"] == "decided" and reader.end["t_ns"] == ended
     result = replay(out / "capture.rbcap")
     assert result.identical and result.compared > 1000 and "end_after_takes" in result.ending
+    multi = tmp_path / "multi"
+    run_match(MatchConfig(duration_s=11.0, mode="multiprocess", out=str(multi), scenario=_scenario(tmp_path, 2100.0),
+                          settings={**QUIET, "world.referee.end_after_takes": 1}))
+    assert (multi / "capture.rbcap").read_bytes() == (out / "capture.rbcap").read_bytes()
