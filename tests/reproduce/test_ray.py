@@ -212,3 +212,51 @@ def test_sigterm_stops_a_ray_campaign_in_one_line_its_runs_stopped_and_ray_gone(
 
     left = [p for p in ray_procs if alive(p)]
     assert not left, [(p.pid, p.name()) for p in left]
+
+
+def test_sigterm_while_the_local_ray_starts_is_one_line_and_leaves_no_process(tmp_path):
+    """SIGTERM while `ray.init` is still starting the local Ray (its GCS up, its node not yet
+    made, so no session folder to know it by): exit 143 and one line, nothing written, and no
+    process of that Ray left (the children that appeared since ray.init began are reaped)."""
+    import contextlib
+    import signal
+
+    psutil = pytest.importorskip("psutil")
+    out = tmp_path / "out"
+    argv = [str(Path(sys.executable).parent / "robocon"), "reproduce", NAME, "--runs", "1", "--no-progress",
+            "--duration-scale", "0.05", "--ray", "local", "--out", str(out),
+            *[a for k, v in QUICK_START.items() for a in ("--set", f"{k}={v}")]]
+    proc = subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True)
+    seen = {}  # pid -> psutil.Process: every descendant seen while the campaign ran
+
+    def look() -> list:
+        with contextlib.suppress(psutil.NoSuchProcess):
+            kids = psutil.Process(proc.pid).children(recursive=True)
+            seen.update({p.pid: p for p in kids})
+            return kids
+        return []
+
+    try:
+        give_up = time.monotonic() + 60
+        while not any("gcs_server" in " ".join(p.cmdline()) for p in look() if p.is_running()):
+            assert proc.poll() is None and time.monotonic() < give_up, "Ray never began to start"
+            time.sleep(0.02)
+        proc.send_signal(signal.SIGTERM)
+        while proc.poll() is None and time.monotonic() < give_up:
+            look()
+            time.sleep(0.02)
+        _, err = proc.communicate(timeout=60)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+    assert proc.returncode == 143 and err.strip().splitlines()[-1] == "robocon: interrupted by SIGTERM", err
+    assert "Traceback" not in err and not (out / NAME / "runs").exists()
+
+    def alive(p) -> bool:
+        with contextlib.suppress(psutil.NoSuchProcess):
+            return p.is_running() and p.status() != psutil.STATUS_ZOMBIE
+        return False
+
+    left = [p for p in seen.values() if alive(p)]
+    assert not left, [(p.pid, p.name()) for p in left]
