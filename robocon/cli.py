@@ -176,14 +176,14 @@ def _cmd_match(args) -> int:
         est = [*est[:2], round(wrap180(est[2]), 3)]
     score = summary["referee"]["score"]
     files = ", ".join(str(Path(args.out) / name) for name in [*summary["outputs"].values(), SUMMARY_NAME])
-    paced = ""
+    how = ""  # what else the run's line says: paced to the wall clock, ended at its take
     if "pacing" in summary:
-        paced = f", paced to the wall clock, at worst {summary['pacing']['worst_lag_s']:g} s behind it"
+        how = f", paced to the wall clock, at worst {summary['pacing']['worst_lag_s']:g} s behind it"
     if summary["referee"].get("decided_t_ns") is not None:
-        paced += ", ended at the take world.referee.end_after_takes asks for"
+        how += ", ended at the take world.referee.end_after_takes asks for"
     print(
         f"match done: {summary['duration_s']:g} s virtual in {summary['wall_s']:g} s wall "
-        f"({summary['realtime_factor']}x real time{paced}); final pose true {pose}, estimated {est}; "
+        f"({summary['realtime_factor']}x real time{how}); final pose true {pose}, estimated {est}; "
         f"score own {score['own']} : {score['rival']} rival; wrote {files}"
     )
     return EXIT_OK

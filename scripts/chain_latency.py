@@ -48,7 +48,7 @@ def main() -> None:
     chains.MatchConfig = functools.partial(chains.MatchConfig, quantum_us=args.quantum_us)
     samples, _ = chains.run.__wrapped__(_Dirs())
     start_ms = int(chains.STILL * 1000)
-    per_ms = max(1, 1000 // args.quantum_us)
+    per_ms = 1000 // args.quantum_us  # samples a ms: --quantum-us divides 1000
     for key in ("nav_deg", "main_deg"):
         for tol in (0.5, 0.2, 0.1):
             age = _age(samples, key, "true_deg", tol, t_from_ms=start_ms, per_ms=per_ms)

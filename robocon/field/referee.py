@@ -88,13 +88,14 @@ class Referee:
             side = self.side_of(world, e["robot"])
             pts = 0
             zone = None  # the side's basket zone a block is put down in
-            if e["event"] == "take" and e["block"] not in self._scored:
-                self._scored.add(e["block"])
-                pts = self._points[e["block"]]
-            if e["event"] == "take" and e["robot"] == "robot" and e["block"] not in self._own_taken:
-                self._own_taken.add(e["block"])
-                if len(self._own_taken) == self.config["end_after_takes"]:
-                    self.decided_ns = t_ns
+            if e["event"] == "take":
+                if e["block"] not in self._scored:
+                    self._scored.add(e["block"])
+                    pts = self._points[e["block"]]
+                if e["robot"] == "robot" and e["block"] not in self._own_taken:
+                    self._own_taken.add(e["block"])
+                    if len(self._own_taken) == self.config["end_after_takes"]:
+                        self.decided_ns = t_ns
             elif e["event"] == "place":
                 x, y = e["at"]
                 zone = next((z.name for z in self.field.zones if z.kind == "basket" and z.owner == side and z.contains(x, y)), None)

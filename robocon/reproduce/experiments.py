@@ -54,8 +54,8 @@ THESIS_FILE = "thesis.toml"
 #: trials that stand for a moment, not a match's set-up: the gyro board zeroes for 0.3 s, the start at
 #: 0.4 s (short scenario runs, not whole matches: over a 10 s trial 0.3 s of averaging leaves the heading
 #: within hundredths of a degree, docs/FIELD.md "Gyro noise"); the webcam off: nothing in a trial reads
-#: the laptop; and a trial ends once the referee has seen its block taken, its outcome decided (a
-#: failure runs its whole duration)
+#: the laptop; and a trial ends once the referee has seen a block taken, its outcome decided (a
+#: trial without a take runs its whole duration)
 SETTING_CAMERA_FPS = "world.camera.fps"
 SETTING_END_AFTER_TAKES = "world.referee.end_after_takes"
 TRIAL = {SETTING_ZEROING: 0.3, SETTING_START: 0.4, SETTING_CAMERA_FPS: 0.0, SETTING_END_AFTER_TAKES: 1}

@@ -126,7 +126,7 @@ class AttachedNode:
         """The port's file descriptors, which a board process forked after it must not hold."""
         try:
             fd = self.port.fileno()
-        except (AttributeError, OSError, ValueError):  # loop:// has none (io.UnsupportedOperation)
+        except (OSError, ValueError):  # loop:// has none (io.UnsupportedOperation)
             return []
         return [fd] if isinstance(fd, int) and fd >= 0 else []
 

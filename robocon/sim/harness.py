@@ -30,6 +30,7 @@ from robocon.bus.spi import SpiMasterEndpoint
 from robocon.sim import wiring as wiring_mod
 from robocon.sim.host import BoardHost
 from robocon.sim.playback import PlaybackNode, PlaybackWorld, solo_hub
+from robocon.sim.settings import DEFAULT_DELIVERY
 from robocon.units import MS, US, S
 
 
@@ -47,7 +48,7 @@ class SpiExchange(NamedTuple):
 
 class BoardHarness:
     def __init__(self, board: str, *, wiring=None, seed: int = 0, rom=None, quantum_us: int = 100,
-                 world_config: dict | None = None, delivery: str = "quantum"):
+                 world_config: dict | None = None, delivery: str = DEFAULT_DELIVERY):
         self.wiring = wiring_mod.load(wiring) if not isinstance(wiring, dict) else wiring
         if board not in self.wiring["boards"]:
             raise HarnessError(f"no board {board!r} in the wiring")

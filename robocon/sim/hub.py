@@ -37,7 +37,7 @@ from operator import itemgetter
 
 from robocon.sim.host import sensor_record
 from robocon.sim.nodes import DeathWatch
-from robocon.sim.settings import DELIVERY_RULES
+from robocon.sim.settings import DEFAULT_DELIVERY, DELIVERY_RULES
 from robocon.units import fmt_time
 
 _by_time = itemgetter(0)
@@ -60,7 +60,7 @@ class Stopped(KeyboardInterrupt):
 
 
 class Hub:
-    def __init__(self, boards, devices, links, world, capture, quantum_ns: int, delivery: str = "quantum"):
+    def __init__(self, boards, devices, links, world, capture, quantum_ns: int, delivery: str = DEFAULT_DELIVERY):
         if delivery not in DELIVERY_RULES:
             raise ValueError(f"delivery rule {delivery!r} is not one of {', '.join(DELIVERY_RULES)}")
         self.boards = list(boards)  # LocalNode / RemoteNode, in wiring order

@@ -470,7 +470,6 @@ class _Recorder:
         self.match, self.world, self.log, self.referee, self.period = match, match.world, log, referee, period_ns
         self.traced = []
         self.next_t = period_ns
-        self.closing = False  # in finish(): the run is over, whatever the referee decides
 
     def begin(self) -> None:
         """After the boards have started: the sample at time 0."""
@@ -491,13 +490,14 @@ class _Recorder:
         events = self.referee.update(t, self.world)
         if events:
             self.log.referee(events)
-            if self.referee.decided_ns is not None and not self.closing:
-                self.match.hub.finish()  # world.referee.end_after_takes: the run's outcome is decided
+            if self.referee.decided_ns is not None:
+                # world.referee.end_after_takes: the run's outcome is decided (in finish(), after the
+                # run, this changes nothing: the end record is made before)
+                self.match.hub.finish()
 
     def finish(self, final_traces: dict) -> None:
         """Close the log at the world's last time: a last world sample and a last trace
         sample (from the board's report) if the sampling grid did not end there."""
-        self.closing = True
         t = self.world.time_ns
         if self.log.last_world_t != t:
             self.sample(t)

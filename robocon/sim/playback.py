@@ -12,6 +12,7 @@ from collections import deque
 
 from robocon.bus.link import make_link
 from robocon.sim import wiring as wiring_mod
+from robocon.sim.settings import DEFAULT_DELIVERY
 from robocon.sim.hub import Hub
 from robocon.sim.nodes import LocalNode
 from robocon.units import NEVER
@@ -103,7 +104,7 @@ class PlaybackWorld:
 
 
 def solo_hub(host, wiring: dict, seed: int, faults, quantum_ns: int, world, sink, feed: Feed | None = None,
-             delivery: str = "quantum"):
+             delivery: str = DEFAULT_DELIVERY):
     """A hub with one live board and every other node of the wiring played back.
 
     Returns the hub and the playback nodes by name; records reach the live board

@@ -13,8 +13,9 @@ against today's firmware: a board whose firmware changed is named first.
 
 How far to run comes from the capture's end record (docs/CAPTURE.md): a capture
 stopped by a signal, ended once its outcome was decided (``world.referee.end_after_takes``)
-or ended by a board's failure is compared up to where it ends; a failure the firmware raised is run into and must come again, the same
-board at the same time with the same cause. A capture with no end record (cut
+or ended by a board's failure is compared up to where it ends; a failure the firmware
+raised is run into and must come again, the same board at the same time with the same
+cause. A capture with no end record (cut
 short, or of format 1) is compared as far as it goes.
 """
 

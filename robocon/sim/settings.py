@@ -26,10 +26,11 @@ __all__ = ["DELIVERY_RULES", "INTRODUCED", "Resolved", "SettingError", "WIRING",
 #: clamped to the next boundary (``quantum``: every match before the setting existed); or at its
 #: physical time, or at the next quantum boundary if that is later (``physical``).
 DELIVERY_RULES = ("physical", "quantum")
+DEFAULT_DELIVERY = "quantum"  # the setting's default (WIRING), and the Hub's, the harness's and playback's
 
 WIRING = Section("wiring", {
     "lockstep.delivery": (
-        "quantum", "",
+        DEFAULT_DELIVERY, "",
         "ours (docs/ARCHITECTURE.md, \"When a delivery lands\"): quantum = one whole quantum after its "
         "physical time, a constant delay (every capture before this setting ran it, and every committed "
         "reproduction); physical = at its physical time, or at the next quantum boundary when that is "

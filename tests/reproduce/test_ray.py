@@ -6,6 +6,7 @@ The runs are the cheapest match experiment's (gyro-drift: the robot stands still
 shortened as tests/reproduce/test_reproduce.py shortens them; a local Ray takes about 10 s to
 start on a 2-core machine, `ray start --head` about 6 s; the file takes about 30 s."""
 
+import contextlib
 import json
 import os
 import socket
@@ -173,90 +174,101 @@ def test_a_running_cluster_gives_the_same_table_and_keeps_running(capsys, tmp_pa
     assert proc.poll() is None  # the driver left the cluster running
 
 
-def test_sigterm_stops_a_ray_campaign_in_one_line_its_runs_stopped_and_ray_gone(tmp_path):
-    """SIGTERM to the campaign: exit 143, one line; each running task is cancelled as a Ctrl-C
-    stops a match (Ray sends its worker SIGINT), so each local run keeps its folder, stopped; no
-    process of the local Ray is left."""
-    import contextlib
-    import signal
-
-    psutil = pytest.importorskip("psutil")
-    out = tmp_path / "out"
-    argv = [str(Path(sys.executable).parent / "robocon"), "reproduce", NAME, "--runs", "2", "--workers", "2",
-            "--no-progress", "--duration-scale", "0.05", "--ray", "local", "--out", str(out),
-            *[a for k, v in QUICK_START.items() for a in ("--set", f"{k}={v}")]]
-    proc = subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True)
-    logs = [out / NAME / "runs" / "still" / f"{i:02d}" / "world.jsonl" for i in (1, 2)]
-    try:
-        give_up = time.monotonic() + 120
-        while not all(p.exists() and p.stat().st_size > 40_000 for p in logs):
-            assert proc.poll() is None and time.monotonic() < give_up, "the runs never got going"
-            time.sleep(0.05)
-        ray_procs = psutil.Process(proc.pid).children(recursive=True)  # this campaign's Ray, not another's
-        assert any("raylet" in " ".join(p.cmdline()) for p in ray_procs)
-        proc.send_signal(signal.SIGTERM)
-        _, err = proc.communicate(timeout=60)
-    finally:
-        if proc.poll() is None:
-            proc.kill()
-            proc.wait()
-    assert proc.returncode == 143 and err.strip().splitlines()[-1] == "robocon: interrupted by SIGTERM", err
-    assert "Traceback" not in err
-    for log in logs:
-        assert json.loads((log.parent / "summary.json").read_text())["stopped"]["signal"] == "SIGINT"
-
-    def alive(p) -> bool:  # is_running: the same process, not a pid used again
-        with contextlib.suppress(psutil.NoSuchProcess):
-            return p.is_running() and p.status() != psutil.STATUS_ZOMBIE
-        return False
-
-    left = [p for p in ray_procs if alive(p)]
-    assert not left, [(p.pid, p.name()) for p in left]
-
-
-def test_sigterm_while_the_local_ray_starts_is_one_line_and_leaves_no_process(tmp_path):
-    """SIGTERM while `ray.init` is still starting the local Ray (its GCS up, its node not yet
-    made, so no session folder to know it by): exit 143 and one line, nothing written, and no
-    process of that Ray left (the children that appeared since ray.init began are reaped)."""
-    import contextlib
-    import signal
-
-    psutil = pytest.importorskip("psutil")
-    out = tmp_path / "out"
-    argv = [str(Path(sys.executable).parent / "robocon"), "reproduce", NAME, "--runs", "1", "--no-progress",
-            "--duration-scale", "0.05", "--ray", "local", "--out", str(out),
-            *[a for k, v in QUICK_START.items() for a in ("--set", f"{k}={v}")]]
-    proc = subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True)
-    seen = {}  # pid -> psutil.Process: every descendant seen while the campaign ran
-
-    def look() -> list:
-        with contextlib.suppress(psutil.NoSuchProcess):
-            kids = psutil.Process(proc.pid).children(recursive=True)
-            seen.update({p.pid: p for p in kids})
-            return kids
-        return []
-
-    try:
-        give_up = time.monotonic() + 60
-        while not any("gcs_server" in " ".join(p.cmdline()) for p in look() if p.is_running()):
-            assert proc.poll() is None and time.monotonic() < give_up, "Ray never began to start"
-            time.sleep(0.02)
-        proc.send_signal(signal.SIGTERM)
-        while proc.poll() is None and time.monotonic() < give_up:
-            look()
-            time.sleep(0.02)
-        _, err = proc.communicate(timeout=60)
-    finally:
-        if proc.poll() is None:
-            proc.kill()
-            proc.wait()
-    assert proc.returncode == 143 and err.strip().splitlines()[-1] == "robocon: interrupted by SIGTERM", err
-    assert "Traceback" not in err and not (out / NAME / "runs").exists()
+def _none_left(procs) -> None:
+    """None of ``procs`` (psutil processes) still runs: gone or a zombie; ``is_running`` tells the
+    same process from a pid used again."""
+    import psutil
 
     def alive(p) -> bool:
         with contextlib.suppress(psutil.NoSuchProcess):
             return p.is_running() and p.status() != psutil.STATUS_ZOMBIE
         return False
 
-    left = [p for p in seen.values() if alive(p)]
+    left = [p for p in procs if alive(p)]
     assert not left, [(p.pid, p.name()) for p in left]
+
+
+def _cmdline(p) -> str:
+    """A process's command line, or "" if it has gone meanwhile."""
+    import psutil
+
+    with contextlib.suppress(psutil.Error):
+        return " ".join(p.cmdline())
+    return ""
+
+
+@contextlib.contextmanager
+def _local_campaign(out, *runs):
+    """`robocon reproduce NAME ... --ray local` (``runs``: its --runs and --workers) in a process
+    group of its own; killed if the block leaves it running."""
+    argv = [str(Path(sys.executable).parent / "robocon"), "reproduce", NAME, *runs, "--no-progress",
+            "--duration-scale", "0.05", "--ray", "local", "--out", str(out),
+            *[a for k, v in QUICK_START.items() for a in ("--set", f"{k}={v}")]]
+    proc = subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True)
+    try:
+        yield proc
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+
+
+def _sigterm(proc, watch=lambda: None) -> str:
+    """SIGTERM to the campaign, ``watch()`` called while it stops; it must exit 143 with one line
+    and no traceback. Returns its stderr."""
+    import signal
+
+    proc.send_signal(signal.SIGTERM)
+    give_up = time.monotonic() + 60
+    while proc.poll() is None and time.monotonic() < give_up:
+        watch()
+        time.sleep(0.02)
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode == 143 and err.strip().splitlines()[-1] == "robocon: interrupted by SIGTERM", err
+    assert "Traceback" not in err
+    return err
+
+
+def test_sigterm_stops_a_ray_campaign_in_one_line_its_runs_stopped_and_ray_gone(tmp_path):
+    """SIGTERM to the campaign: exit 143, one line; each running task is cancelled as a Ctrl-C
+    stops a match (Ray sends its worker SIGINT), so each local run keeps its folder, stopped; no
+    process of the local Ray is left."""
+    psutil = pytest.importorskip("psutil")
+    out = tmp_path / "out"
+    logs = [out / NAME / "runs" / "still" / f"{i:02d}" / "world.jsonl" for i in (1, 2)]
+    with _local_campaign(out, "--runs", "2", "--workers", "2") as proc:
+        give_up = time.monotonic() + 120
+        while not all(p.exists() and p.stat().st_size > 40_000 for p in logs):
+            assert proc.poll() is None and time.monotonic() < give_up, "the runs never got going"
+            time.sleep(0.05)
+        ray_procs = psutil.Process(proc.pid).children(recursive=True)  # this campaign's Ray, not another's
+        assert any("raylet" in _cmdline(p) for p in ray_procs)
+        _sigterm(proc)
+    for log in logs:
+        assert json.loads((log.parent / "summary.json").read_text())["stopped"]["signal"] == "SIGINT"
+    _none_left(ray_procs)
+
+
+def test_sigterm_while_the_local_ray_starts_is_one_line_and_leaves_no_process(tmp_path):
+    """SIGTERM while `ray.init` is still starting the local Ray (its GCS up, its node not yet
+    made, so no session folder to know it by): exit 143 and one line, nothing written, and no
+    process of that Ray left (the children that appeared since ray.init began are reaped)."""
+    psutil = pytest.importorskip("psutil")
+    out = tmp_path / "out"
+    seen = {}  # pid -> psutil.Process: every descendant seen while the campaign ran
+    with _local_campaign(out, "--runs", "1") as proc:
+
+        def look() -> list:
+            with contextlib.suppress(psutil.NoSuchProcess):
+                kids = psutil.Process(proc.pid).children(recursive=True)
+                seen.update({p.pid: p for p in kids})
+                return kids
+            return []
+
+        give_up = time.monotonic() + 60
+        while not any("gcs_server" in _cmdline(p) for p in look()):
+            assert proc.poll() is None and time.monotonic() < give_up, "Ray never began to start"
+            time.sleep(0.02)
+        _sigterm(proc, watch=look)
+    assert not (out / NAME / "runs").exists()
+    _none_left(seen.values())

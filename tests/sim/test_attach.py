@@ -181,6 +181,11 @@ class _FakePort:
     def close(self):
         pass
 
+    def fileno(self):  # as loop:// answers: no descriptor to close in the forked boards
+        import io
+
+        raise io.UnsupportedOperation("fileno")
+
 
 def test_a_burst_goes_out_back_to_back_and_what_falls_past_the_quantum_waits():
     q = 1 * MS
