@@ -109,6 +109,14 @@ def sampled_word(word: int, bits: int, shifted: bool, prev_bit: int) -> int:
     return ((prev_bit & 1) << (bits - 1)) | ((word & mask) >> 1)
 
 
+def announcement(rec: Record) -> tuple:
+    """A remote slave's ``load`` or ``cfg`` record as its master's endpoint takes it
+    (``SpiMasterEndpoint.on_remote``): ``("load", word)`` or ``("cfg", bits, mode)``."""
+    if rec.flags & LOAD:
+        return ("load", rec.payload[1])
+    return ("cfg", rec.payload[3], rec.payload[4])
+
+
 class _Slave:
     __slots__ = ("name", "device", "fifo", "mode", "last", "selected", "fresh", "shift")
 
@@ -300,18 +308,15 @@ class SpiLink(Link):
                 self._low[name] = low
             return
         if rec.flags & (LOAD | CFG):
-            mosi, miso, slave, bits, mode = rec.payload
+            mosi, _, slave, _, mode = rec.payload
             if rec.src == self.master:  # the master's clock record: its SCK rate from here on
                 self._hz = mosi
                 self._period = S / mosi
                 return
             slave = slave or self._by_node[rec.src]
-            port = f"{self.name}.{slave}"
-            if rec.flags & LOAD:
-                self._out.append(Delivery(rec.t_ns, self.master, port, ("load", miso)))
-            else:
+            if not rec.flags & LOAD:
                 self._modes[slave] = mode
-                self._out.append(Delivery(rec.t_ns, self.master, port, ("cfg", bits, mode)))
+            self._out.append(Delivery(rec.t_ns, self.master, f"{self.name}.{slave}", announcement(rec)))
             return
         if rec.flags & DROPPED:
             return  # the master's endpoint lost the frame: no slave saw it (bus/faults.py)

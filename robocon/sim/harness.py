@@ -26,7 +26,7 @@ from typing import NamedTuple
 
 from robocon.bus.records import CFG, LOAD, RS485, SPI, UART, WIRE, Record
 from robocon.bus.serial_line import frame_time_ns
-from robocon.bus.spi import SpiMasterEndpoint
+from robocon.bus.spi import SpiMasterEndpoint, announcement
 from robocon.sim import wiring as wiring_mod
 from robocon.sim.host import BoardHost
 from robocon.sim.playback import PlaybackNode, PlaybackWorld, solo_hub
@@ -228,8 +228,7 @@ class BoardHarness:
             if r.kind == SPI and r.link == link and r.flags & (LOAD | CFG) and r.src != endpoint.master:
                 if r.t_ns >= sent_before:
                     break
-                payload = ("load", r.payload[1]) if r.flags & LOAD else ("cfg", r.payload[3], r.payload[4])
-                endpoint.on_remote(r.payload[2], payload)
+                endpoint.on_remote(r.payload[2], announcement(r))
             i += 1
         entry[1] = i
 
