@@ -100,15 +100,21 @@ class Rs485Link(Link):
                 raise ValueError(f"rs485 link {self.name!r}: node {name!r} listed twice")
             self._nodes[name] = _Node(name, port, i, re_mode == "always")
         self._order = list(self._nodes.values())
+        self._receivers = [n.rx for n in self._order]
         # DE of all nodes as one timeline: change times and the mask of high DEs after each
         self._de_t: list[int] = []
         self._de_m: list[int] = []
         self._chars: list[tuple] = []  # uart.tx_char's (t0, t_end, edges, bits, value, baud, lcr) + (src,), by t0
         self._next = 0  # first character not yet resolved
+        # records fed since the last prune. With none, no character resolved in this flush, none of
+        # them all resolved and no receiver on the slow path, the prune's cut is the start of the
+        # same unresolved character as at the last prune, which left nothing for it: it is skipped
+        self._fed = 0
 
     # -- feeding ----------------------------------------------------------------
     def feed(self, rec: Record) -> None:
         node = self._nodes[rec.src]
+        self._fed += 1
         if rec.kind == WIRE:
             level = rec.payload[0]
             m = self._de_m[-1] if self._de_m else 0
@@ -136,19 +142,27 @@ class Rs485Link(Link):
     # -- resolving ----------------------------------------------------------------
     def flush(self, horizon_ns: int):
         chars = self._chars
-        if not chars and len(self._de_t) <= 1 and not any(n.rx.slow for n in self._order):
+        slow = False
+        for rx in self._receivers:
+            if rx.slow:
+                slow = True
+                break
+        if not chars and len(self._de_t) <= 1 and not slow:
             # an idle bus: nothing to resolve or forget (a receiver's idle_from left
             # behind only widens a later decode over idle line, which finds nothing)
             return super().flush(horizon_ns)
-        i = self._next
+        i = first = self._next
         while i < len(chars) and chars[i][1] <= horizon_ns:
             self._resolve(chars[i])
             i += 1
         self._next = i
         for node in self._order:
             if node.rx.slow:
+                slow = True
                 self._decode(node, horizon_ns)
-        self._prune(horizon_ns)
+        if slow or self._fed or i != first or i == len(chars):
+            self._prune(horizon_ns)
+            self._fed = 0
         return super().flush(horizon_ns)
 
     def _mask_index(self, t: int) -> int:

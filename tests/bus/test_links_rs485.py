@@ -1,6 +1,10 @@
 """RS-485 bus: drivers, echo, collisions, cut characters, undriven characters."""
 
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
 from robocon.bus.link import make_link
+from robocon.bus.rs485 import Rs485Link
 from robocon.bus.records import (
     CFG,
     COLLISION,
@@ -199,3 +203,63 @@ def test_de_dropped_at_txc_of_the_mechanism_boards_last_reply_byte_leaves_it_who
     stop = (2 * 9 + 1) * 10**9 // (2 * avr)  # the stop-bit sample, 9.5 bit times, in whole ns
     assert [d.t_ns for d in out if d.node == "main"] == [1000 + stop, 1000 + char + stop]
 
+
+
+class _PrunesEveryFlush(Rs485Link):
+    """The link as it was before the prune was skipped: one prune at every flush."""
+
+    def flush(self, horizon_ns):
+        self._fed += 1
+        return super().flush(horizon_ns)
+
+
+_node = st.sampled_from(["main", "mech", "motor_left"])
+_event = st.tuples(st.integers(0, 3 * MS), _node, st.one_of(st.booleans(), st.integers(0, 255)))
+
+
+@settings(max_examples=150, deadline=None)
+@given(events=st.lists(_event, max_size=30), baud_mech=st.sampled_from([BAUD, 57600]),
+       quantum=st.sampled_from([20_000, 50_000, 100_000]))
+def test_skipping_an_idle_prune_changes_nothing_a_receiver_gets(events, baud_mech, quantum):
+    """Between two flushes with nothing fed, nothing resolved and no receiver on the slow path,
+    the flush skips its prune. Random traffic (DE edges, characters, overlaps, cuts, a receiver at
+    another baud), flushed every 20-100 us: every delivery and annotation is the same as with a
+    prune at every flush (a prune only forgets what no receiver needs again)."""
+    recs = []
+    for t, node, what in sorted(events, key=lambda e: e[0]):
+        if isinstance(what, bool):
+            recs.append(Record(t, WIRE, "rs485", node, 0, (int(what), "de")))
+        else:
+            baud = baud_mech if node == "mech" else BAUD
+            recs.append(Record(t, RS485, "rs485", node, 0, (what, baud, LCR_8N1)))
+    results, pruned = [], []
+    for cls in (Rs485Link, _PrunesEveryFlush):
+        lnk = cls(SPEC, make_link(SPEC, {}, seed=3).injector)
+        for node in ("main", "mech", "motor_left"):
+            lnk.feed(Record(0, RS485, "rs485", node, CFG, (0, baud_mech if node == "mech" else BAUD, LCR_8N1)))
+        calls = []
+        prune = lnk._prune
+        lnk._prune = lambda h, prune=prune: (calls.append(h), prune(h))
+        results.append(run_quanta(lnk, 4 * MS // quantum + 1, recs, quantum=quantum))
+        pruned.append(len(calls))
+    assert results[0] == results[1]
+    assert pruned[0] <= pruned[1]
+
+
+def test_a_character_on_the_wire_is_not_pruned_for_again_at_every_flush():
+    """A 9600-baud character is on the wire for 1.04 ms: flushed every 100 us, the link prunes
+    at the flush it is fed in (0.1 ms) and at the one it is resolved in (1.1 ms, its end being
+    at 1.062 ms), not at the nine between, which have nothing new, nor after, when the bus is
+    idle (what the skip saves: the motor boxes' bus is busy most of a match)."""
+    slow_spec = {**SPEC, "nodes": SPEC["nodes"][:2]}
+    lnk = make_link(slow_spec, {}, seed=3)
+    for node in ("main", "mech"):
+        lnk.feed(Record(0, RS485, "rs485", node, CFG, (0, 9600, LCR_8N1)))
+    calls = []
+    prune = lnk._prune
+    lnk._prune = lambda h: (calls.append(h), prune(h))
+    recs = [Record(10_000, WIRE, "rs485", "main", 0, (1, "de")),
+            Record(20_000, RS485, "rs485", "main", 0, (0x55, 9600, LCR_8N1))]
+    out, notes = run_quanta(lnk, 14, recs, quantum=100_000)
+    assert [(d.node, d.payload[1]) for d in out] == [("mech", 0x55)] and not notes
+    assert calls == [100_000, 1_100_000]
