@@ -106,9 +106,11 @@ class Rs485Link(Link):
         self._de_m: list[int] = []
         self._chars: list[tuple] = []  # uart.tx_char's (t0, t_end, edges, bits, value, baud, lcr) + (src,), by t0
         self._next = 0  # first character not yet resolved
-        # records fed since the last prune. With none, no character resolved in this flush, none of
-        # them all resolved and no receiver on the slow path, the prune's cut is the start of the
-        # same unresolved character as at the last prune, which left nothing for it: it is skipped
+        # records fed since the last prune. With none, no character resolved in this flush and no
+        # receiver on the slow path, a prune would find what the last one left: the same characters
+        # and DE timeline, receivers' idle_from already raised to its cut (the start of the first
+        # unresolved character, or, with none, a horizon the kept characters had already ended by),
+        # so it is skipped
         self._fed = 0
 
     # -- feeding ----------------------------------------------------------------
@@ -160,7 +162,7 @@ class Rs485Link(Link):
             if node.rx.slow:
                 slow = True
                 self._decode(node, horizon_ns)
-        if slow or self._fed or i != first or i == len(chars):
+        if slow or self._fed or i != first:
             self._prune(horizon_ns)
             self._fed = 0
         return super().flush(horizon_ns)

@@ -206,51 +206,66 @@ def test_de_dropped_at_txc_of_the_mechanism_boards_last_reply_byte_leaves_it_who
 
 
 class _PrunesEveryFlush(Rs485Link):
-    """The link as it was before the prune was skipped: one prune at every flush."""
+    """The link as it was before the prune could be skipped: a flush that does not take the idle
+    bus's early return always prunes."""
 
     def flush(self, horizon_ns):
         self._fed += 1
         return super().flush(horizon_ns)
 
 
+def _state(lnk) -> tuple:
+    """Everything a prune reads or changes: the characters and DE timeline kept, and each node's
+    characters and receiver."""
+    def named(chars):  # a character ends with its sender's node object: compared by name
+        return [c[:-1] + (c[-1].name,) for c in chars]
+
+    nodes = tuple((named(n.chars), n.starts[:], n.rx.idle_from, n.rx.slow, tuple(n.rx.cfgs)) for n in lnk._order)
+    return named(lnk._chars), lnk._next, lnk._de_t[:], lnk._de_m[:], nodes
+
+
 _node = st.sampled_from(["main", "mech", "motor_left"])
-_event = st.tuples(st.integers(0, 3 * MS), _node, st.one_of(st.booleans(), st.integers(0, 255)))
+_baud = st.sampled_from([9600, 57600, BAUD])
+# a DE edge, a character (value, the sender's baud), or the node's receiver set to another baud
+_what = st.one_of(st.booleans(), st.tuples(st.integers(0, 255), _baud), _baud.map(str))
+_event = st.tuples(st.integers(0, 3 * MS), _node, _what)
 
 
 @settings(max_examples=150, deadline=None)
-@given(events=st.lists(_event, max_size=30), baud_mech=st.sampled_from([BAUD, 57600]),
-       quantum=st.sampled_from([20_000, 50_000, 100_000]))
-def test_skipping_an_idle_prune_changes_nothing_a_receiver_gets(events, baud_mech, quantum):
-    """Between two flushes with nothing fed, nothing resolved and no receiver on the slow path,
-    the flush skips its prune. Random traffic (DE edges, characters, overlaps, cuts, a receiver at
-    another baud), flushed every 20-100 us: every delivery and annotation is the same as with a
-    prune at every flush (a prune only forgets what no receiver needs again)."""
-    recs = []
+@given(events=st.lists(_event, max_size=30), quantum=st.sampled_from([20_000, 50_000, 100_000, 250_000]))
+def test_a_skipped_prune_is_one_that_would_have_found_nothing(events, quantum):
+    """A flush with nothing fed since the last prune, nothing resolved and no receiver on the slow
+    path skips its prune. Random traffic (DE edges at any instant, characters overlapping or cut,
+    sent and heard at other bauds: the slow path), flushed every 20-250 us beside the same link pruning at
+    every flush: after every flush the two hold the same characters, DE timeline and receivers'
+    state, and return the same deliveries and annotations."""
+    links = [cls(SPEC, make_link(SPEC, {}, seed=3).injector) for cls in (Rs485Link, _PrunesEveryFlush)]
+    recs = [Record(0, RS485, "rs485", node, CFG, (0, BAUD, LCR_8N1)) for node in ("main", "mech", "motor_left")]
     for t, node, what in sorted(events, key=lambda e: e[0]):
         if isinstance(what, bool):
             recs.append(Record(t, WIRE, "rs485", node, 0, (int(what), "de")))
+        elif isinstance(what, str):
+            recs.append(Record(t, RS485, "rs485", node, CFG, (0, int(what), LCR_8N1)))
         else:
-            baud = baud_mech if node == "mech" else BAUD
-            recs.append(Record(t, RS485, "rs485", node, 0, (what, baud, LCR_8N1)))
-    results, pruned = [], []
-    for cls in (Rs485Link, _PrunesEveryFlush):
-        lnk = cls(SPEC, make_link(SPEC, {}, seed=3).injector)
-        for node in ("main", "mech", "motor_left"):
-            lnk.feed(Record(0, RS485, "rs485", node, CFG, (0, baud_mech if node == "mech" else BAUD, LCR_8N1)))
-        calls = []
-        prune = lnk._prune
-        lnk._prune = lambda h, prune=prune: (calls.append(h), prune(h))
-        results.append(run_quanta(lnk, 4 * MS // quantum + 1, recs, quantum=quantum))
-        pruned.append(len(calls))
-    assert results[0] == results[1]
-    assert pruned[0] <= pruned[1]
+            recs.append(Record(t, RS485, "rs485", node, 0, (what[0], what[1], LCR_8N1)))
+    i = 0
+    for q in range(1, 4 * MS // quantum + 2):
+        horizon = q * quantum
+        while i < len(recs) and recs[i].t_ns < horizon:
+            for lnk in links:
+                lnk.feed(recs[i])
+            i += 1
+        skipping, pruning = (lnk.flush(horizon) for lnk in links)
+        assert skipping == pruning
+        assert _state(links[0]) == _state(links[1])
 
 
 def test_a_character_on_the_wire_is_not_pruned_for_again_at_every_flush():
     """A 9600-baud character is on the wire for 1.04 ms: flushed every 100 us, the link prunes
     at the flush it is fed in (0.1 ms) and at the one it is resolved in (1.1 ms, its end being
-    at 1.062 ms), not at the nine between, which have nothing new, nor after, when the bus is
-    idle (what the skip saves: the motor boxes' bus is busy most of a match)."""
+    at 1.062 ms), not at the nine between, which have nothing new (the link pruned at every one
+    of them before; the motor boxes' bus has a character on the wire most of a match), and at
+    none after, the bus being idle."""
     slow_spec = {**SPEC, "nodes": SPEC["nodes"][:2]}
     lnk = make_link(slow_spec, {}, seed=3)
     for node in ("main", "mech"):
