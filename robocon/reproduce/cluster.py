@@ -51,7 +51,7 @@ import tempfile
 from contextlib import contextmanager
 from pathlib import Path
 
-from robocon.reproduce.runner import PlanError, Task, run_finished, run_task
+from robocon.reproduce.runner import PlanError, Task, note_ray_ran, run_finished, run_task
 
 LOCAL = "local"
 INSTALL = "pip install 'robocon[cluster]'"
@@ -109,6 +109,7 @@ def _stderr_held():
 def _connect(ray, address: str, workers: int | None) -> None:
     quiet = {"logging_level": logging.ERROR, "log_to_driver": False}
     sigterm = signal.getsignal(signal.SIGTERM)  # ray.init puts its own (sys.exit): the CLI's says what it kept
+    note_ray_ran()
     try:
         if address == LOCAL:  # "local": a new Ray here, even with RAY_ADDRESS set
             before = _children()

@@ -158,6 +158,18 @@ def _clear_runs(out, name: str) -> None:
         shutil.rmtree(runs)
 
 
+#: a Ray driver has run in this process (reproduce/cluster.py, a campaign with --ray in process): its
+#: threads and fork handlers outlive ray.shutdown, and a process forked from this one may crash in
+#: Ray's library (seen: a pool worker's segfault in _raylet.so, the pool broken), so the pool's
+#: workers then come from a fresh forkserver instead
+_ray_ran = False
+
+
+def note_ray_ran() -> None:
+    global _ray_ran
+    _ray_ran = True
+
+
 _stopped = None  # in a pool worker: the campaign's "stopped" event (execute); a run not begun is skipped
 _signalled = None  # in a pool worker: a SIGINT or SIGTERM that came outside a run's loop
 
@@ -198,7 +210,7 @@ def execute(tasks: list[Task], workers: int, progress: bool = True) -> list[dict
 
     results = [None] * len(tasks)
     total_s = sum(t.duration_s for t in tasks)
-    context = get_context("fork")
+    context = get_context("forkserver" if _ray_ran else "fork")
     stopped = context.Event()  # set when interrupted: the runs already handed to a worker are skipped
     with ProcessPoolExecutor(max_workers=min(workers, len(tasks)), mp_context=context,
                              initializer=_worker_start, initargs=(stopped,)) as pool:

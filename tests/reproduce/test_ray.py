@@ -21,7 +21,7 @@ import pytest
 pytest.importorskip("ray")
 
 from robocon.cli import main  # noqa: E402
-from robocon.reproduce import cluster  # noqa: E402
+from robocon.reproduce import cluster, runner  # noqa: E402
 from tests.quick import QUICK_START  # noqa: E402
 from tests.reproduce.test_reproduce import SCALE  # noqa: E402
 
@@ -72,6 +72,15 @@ def test_a_local_ray_gives_the_pool_s_table_and_files(capsys, tmp_path, pool, mo
     assert pool[f"{NAME}.json"] == ray[f"{NAME}.json"]
     assert "wall" not in pool[f"{NAME}.json"].decode()  # the wall-clock time is the CLI's line, not the JSON's
     _same_runs(pool, ray)
+    # the local pool in this process after Ray has run in it: its workers are not forks of a process
+    # holding Ray's threads (one crashed in _raylet.so once, and broke the pool), and give the same files
+    methods = []
+    real_context = runner.get_context
+    monkeypatch.setattr(runner, "get_context", lambda method: methods.append(method) or real_context(method))
+    code, _, err = _run(capsys, "reproduce", *ARGS, "--workers", "2", "--out", str(tmp_path / "after"))
+    assert code == 0, err
+    assert methods == ["forkserver"]
+    _same_runs(pool, _files(tmp_path / "after"))
 
 
 def test_a_campaign_in_process_leaves_its_caller_s_own_children_alone(capsys, tmp_path):
