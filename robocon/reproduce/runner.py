@@ -160,8 +160,9 @@ def _clear_runs(out, name: str) -> None:
 
 #: a Ray driver has run in this process (reproduce/cluster.py, a campaign with --ray in process): its
 #: threads and fork handlers outlive ray.shutdown, and a process forked from this one may crash in
-#: Ray's library (seen: a pool worker's segfault in _raylet.so, the pool broken), so the pool's
-#: workers then come from a fresh forkserver instead
+#: Ray's library (seen once in CI: a pool worker died, the pool broken, and a python process's
+#: segfault in _raylet.so logged by the kernel), so the pool's workers then come from a fresh
+#: forkserver instead
 _ray_ran = False
 
 

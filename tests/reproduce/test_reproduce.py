@@ -409,7 +409,9 @@ def test_the_rates_and_scores_tables_schema(name, sets, tmp_path):
 
 def _campaign(out, ignore_sigint: bool = False):
     """`robocon reproduce gyro-drift`, 4 runs on 2 workers of about 9 virtual s each, in a process
-    group of its own; with ``ignore_sigint`` started as a script's background job is (SIGINT ignored)."""
+    group of its own; with ``ignore_sigint`` started as a script's background job is (SIGINT ignored),
+    else with SIGINT at its default whatever this process inherited (a test suite run as a background
+    job inherits it ignored)."""
     import signal
     import subprocess
     import sys
@@ -417,7 +419,8 @@ def _campaign(out, ignore_sigint: bool = False):
     bin_dir = Path(sys.executable).parent
     argv = [str(bin_dir / "robocon"), "reproduce", "gyro-drift", "--runs", "4", "--workers", "2", "--out", str(out),
             "--no-progress", "--duration-scale", "0.05", *[a for k, v in QUICK.items() for a in ("--set", f"{k}={v}")]]
-    pre = (lambda: signal.signal(signal.SIGINT, signal.SIG_IGN)) if ignore_sigint else None
+    sigint = signal.SIG_IGN if ignore_sigint else signal.SIG_DFL
+    pre = lambda: signal.signal(signal.SIGINT, sigint)  # noqa: E731
     return subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
                             start_new_session=True, preexec_fn=pre)
 

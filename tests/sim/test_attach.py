@@ -307,7 +307,10 @@ def test_ctrl_c_while_the_match_waits_for_the_ptys_program_is_a_clean_stop(tmp_p
     out = tmp_path / "out"
     proc = subprocess.Popen([str(BIN / "robocon"), "match", "--attach", "vision=pty", "--duration", "5",
                              "--mode", "multiprocess", "--scenario", "still", "--no-progress", "--out", str(out)],
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True)
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True,
+                            # SIGINT at its default, as at a terminal, even where this suite runs as a
+                            # background job (which inherits it ignored, and Python keeps that)
+                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     try:
         path = proc.stdout.readline().strip()  # alone on the first line, as capture play prints it
         assert path.startswith("/dev/"), path
