@@ -160,8 +160,8 @@ class Rs485Link(Link):
         self._next = i
         for node in self._order:
             if node.rx.slow:
-                slow = True
                 self._decode(node, horizon_ns)
+        # a receiver put on the slow path by this flush's _resolve has resolved a character (i != first)
         if slow or self._fed or i != first:
             self._prune(horizon_ns)
             self._fed = 0

@@ -4,7 +4,6 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from robocon.bus.link import make_link
-from robocon.bus.rs485 import Rs485Link
 from robocon.bus.records import (
     CFG,
     COLLISION,
@@ -15,6 +14,7 @@ from robocon.bus.records import (
     WIRE,
     Record,
 )
+from robocon.bus.rs485 import Rs485Link
 from robocon.bus.serial_line import LCR_8N1, LSR_FE, frame_time_ns
 from robocon.units import MS
 from tests.bus.linkrun import run_quanta
@@ -202,7 +202,6 @@ def test_de_dropped_at_txc_of_the_mechanism_boards_last_reply_byte_leaves_it_who
     assert [d.payload for d in out if d.node == "main"] == [("rx", 0x5A, 0), ("rx", 0xA5, 0)]
     stop = (2 * 9 + 1) * 10**9 // (2 * avr)  # the stop-bit sample, 9.5 bit times, in whole ns
     assert [d.t_ns for d in out if d.node == "main"] == [1000 + stop, 1000 + char + stop]
-
 
 
 class _PrunesEveryFlush(Rs485Link):
