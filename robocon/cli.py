@@ -66,6 +66,7 @@ def _fault_help(options_by_kind: dict) -> str:
 def _add_match(sub):
     from robocon.bus.faults import OPTIONS_BY_KIND
     from robocon.sim.match import MAX_DURATION_S, MODES, QUANTUM_RANGE_US, MatchConfig
+    from robocon.sim.placement import AFFINITIES
 
     d = MatchConfig()  # the defaults, from the one place that holds them
     p = _command(sub, "match", "run a match; write its capture, world log, summary and pictures",
@@ -81,6 +82,10 @@ def _add_match(sub):
                         "the 3-minute contest after it, world.referee.duration_s)")
     p.add_argument("--out", default=d.out, help=f"output folder (default ./{d.out}/)")
     p.add_argument("--mode", default=d.mode, help=f"{' or '.join(MODES)} (default {d.mode})")
+    p.add_argument("--affinity", default=d.affinity,
+                   help=f"{' or '.join(AFFINITIES)}: with fewer cores than processes, multi-process, pin the busiest "
+                        "boards to cores of their own and the hub and the rest to one (wall time only; the capture "
+                        f"is the same) (default {d.affinity})")
     lo, hi = QUANTUM_RANGE_US
     limit = _default_wiring()["lockstep"]["max_quantum_us"]
     p.add_argument("--quantum-us", type=int, default=d.quantum_us,
@@ -152,6 +157,7 @@ def _cmd_match(args) -> int:
         seed=args.seed,
         duration_s=0.0 if args.duration is None else args.duration,
         mode=args.mode,
+        affinity=args.affinity,
         quantum_us=args.quantum_us,
         faults=args.fault,
         out=args.out,

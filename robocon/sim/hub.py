@@ -60,10 +60,15 @@ class Stopped(KeyboardInterrupt):
 
 
 class Hub:
-    def __init__(self, boards, devices, links, world, capture, quantum_ns: int, delivery: str = DEFAULT_DELIVERY):
+    def __init__(self, boards, devices, links, world, capture, quantum_ns: int, delivery: str = DEFAULT_DELIVERY,
+                 placement=None):
         if delivery not in DELIVERY_RULES:
             raise ValueError(f"delivery rule {delivery!r} is not one of {', '.join(DELIVERY_RULES)}")
         self.boards = list(boards)  # LocalNode / RemoteNode, in wiring order
+        # the order of the grants (sim/placement.py may put first the boards that have a core of
+        # their own); answers are always taken in wiring order, which decides ties in the merge
+        self._grant_order = self.boards
+        self.placement = placement  # a Placement (multi-process), or None
         self.devices = list(devices)  # nodes run in the hub before the world: run(t_end, deliveries)
         self.links = {link.name: link for link in links}
         self.world = world
@@ -125,6 +130,7 @@ class Hub:
         """
         q = self.quantum
         watch = self._watch
+        placement = self.placement
         try:
             while self.now < t_stop and not self.finished:
                 if self.stop_signal is not None:
@@ -132,6 +138,8 @@ class Hub:
                 self.step(self.now + q, defer=True)
                 if watch is not None:
                     watch.check()
+                if placement is not None and placement.due_ns is not None and self.now >= placement.due_ns:
+                    self._grant_order = placement.apply(self.boards)
                 if progress is not None:
                     progress(self.now)
         finally:
@@ -154,7 +162,7 @@ class Hub:
             sensors.append(sensor_record(t, board, port, values))
         granted = []
         nxt = self._next
-        for node in self.boards:
+        for node in self._grant_order:
             name = node.name
             d = due.get(name)
             if d or nxt[name] < t1:
@@ -162,6 +170,8 @@ class Hub:
                 granted.append(node)
         if self._unwritten:
             self._write_unwritten()
+        if self._grant_order is not self.boards and len(granted) > 1:
+            granted = [node for node in self.boards if node in granted]
         for node in granted:
             recs, nxt[node.name] = node.collect()
             if recs:

@@ -40,6 +40,7 @@ from robocon.sim import worldlog
 from robocon.sim.devices import DeviceHost
 from robocon.sim.host import BoardHost
 from robocon.sim.hub import Hub, Stopped
+from robocon.sim.placement import AFFINITIES, DEFAULT_AFFINITY, Placement
 from robocon.sim.nodes import (
     DEFAULT_WATCHDOG_S,
     BoardFault,
@@ -87,6 +88,7 @@ class MatchConfig:
     watchdog_s: float = DEFAULT_WATCHDOG_S
     video: bool = False
     attach: dict = field(default_factory=dict)  # board -> the serial port that stands for it (sim/attach.py)
+    affinity: str = DEFAULT_AFFINITY  # where a multi-process match's processes run (sim/placement.py): wall time only
 
     def check(self) -> None:
         # types first: a replay builds the configuration from a capture's header, which may be damaged
@@ -96,6 +98,7 @@ class MatchConfig:
             ("--quantum-us", self.quantum_us, int, "an integer"),
             ("--watchdog", self.watchdog_s, (int, float), "a number"),
             ("--mode", self.mode, str, "a string"),
+            ("--affinity", self.affinity, str, "a string"),
             ("--fault", self.faults, list, "a list"),
             ("--set", self.settings, dict, "a table of settings"),
             ("--scenario", self.scenario, (str, type(None)), "a scenario name or file"),
@@ -114,6 +117,8 @@ class MatchConfig:
             raise ConfigError(f"--set: {self.settings!r} is not a table of setting names")
         if self.mode not in MODES:
             raise ConfigError(f"--mode: {self.mode!r} is not one of {', '.join(MODES)}")
+        if self.affinity not in AFFINITIES:
+            raise ConfigError(f"--affinity: {self.affinity!r} is not one of {', '.join(AFFINITIES)}")
         lo, hi = QUANTUM_RANGE_US
         if not lo <= self.quantum_us <= hi:
             raise ConfigError(f"--quantum-us: {self.quantum_us} is outside {lo}..{hi}")
@@ -362,6 +367,7 @@ class Match:
         self.capture = sink
         self.watchdog = None
         self.boards = []
+        self.placement = None  # start() makes it (multi-process, --affinity auto)
         self.hub = None  # start() builds it
 
     def start(self) -> None:
@@ -401,8 +407,10 @@ class Match:
         for node in self.boards:
             if node.remote:
                 node.wait_ready()
+        self.placement = (Placement(self.boards)
+                          if cfg.mode == "multiprocess" and cfg.affinity == "auto" else None)
         self.hub = Hub(self.boards, devices, self.links, self.world, self.capture, self.quantum,
-                       self.settings.wiring["lockstep.delivery"])
+                       self.settings.wiring["lockstep.delivery"], self.placement)
 
     def _maker(self, name: str):
         wiring, seed, rom, trace_ns, faults = self.wiring, self.cfg.seed, self.rom, self.trace_ns, self.faults
@@ -414,6 +422,8 @@ class Match:
         (none: no end record)."""
         if self.watchdog is not None:
             self.watchdog.stop()
+        if self.placement is not None:
+            self.placement.restore()
         for node in self.boards:
             node.close()
         for host in self.attached.values():
@@ -665,6 +675,8 @@ def _summary(cfg: MatchConfig, match: Match, referee, start_pose, estimated, wal
         },
         "mechanism": match.world.mechanism.state(),  # our robot's mechanism as it ended (docs/MECHANISM.md)
         "outputs": made,
+        # the cores the processes were pinned to (sim/placement.py), or None: not pinned
+        "placement": match.placement.chosen if match.placement is not None else None,
     }
 
 

@@ -1,0 +1,110 @@
+"""Where a multi-process match's processes run, on a machine with fewer cores than processes.
+
+A board process sleeps on its pipe between quanta. The hub's grant wakes it with a pipe
+write, a *synchronous* wake-up to Linux: the scheduler puts the woken board on the
+hub's own core (the waker is expected to sleep soon) and lets it preempt the hub there.
+With five boards and two cores the busiest boards then take turns on the hub's core
+while the other core idles: the hub's writes took 190-290 us each (docs/PERFORMANCE.md,
+"Speed (issue 12): multi-process, where the wake-up tax goes").
+
+``auto`` (the default of ``robocon match --affinity``): the hub reads each board process's
+cpu time (``/proc/PID/stat``) at ``WINDOW_NS[0]`` and ``WINDOW_NS[1]`` of virtual time (after
+the start-up: the vision laptop builds its view of the field at its first frame), gives
+each of the busiest boards over that window a core of its own, one fewer than the cores, and
+pins the hub and every other board to the remaining core; the hub then grants the
+boards with a core of their own first. Where there are as many cores as processes
+nothing is pinned (the scheduler has a core for each). ``off`` leaves every process
+where the scheduler puts it. Placement changes only wall time: every capture is the
+same byte for byte (tests/sim/test_placement.py).
+"""
+
+import os
+
+AFFINITIES = ("auto", "off")
+DEFAULT_AFFINITY = "auto"
+WINDOW_NS = (200_000_000, 1_200_000_000)  # a second of virtual time, each board's share of the work shown
+HUB = "hub"
+
+
+def usable_cpus() -> list[int]:
+    """The cores this process may run on (none where the platform cannot pin)."""
+    try:
+        return sorted(os.sched_getaffinity(0))
+    except (AttributeError, OSError):
+        return []
+
+
+def cpu_s(pid: int) -> float | None:
+    """User + system cpu seconds of process ``pid`` so far (Linux ``/proc``), or None."""
+    try:
+        with open(f"/proc/{pid}/stat", "rb") as f:
+            stat = f.read()
+    except OSError:
+        return None
+    fields = stat[stat.rindex(b")") + 2:].split()  # after "pid (comm) ": the state is field 3
+    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")  # utime, stime: fields 14, 15
+
+
+def plan(loads: dict[str, float], cpus: list[int]) -> dict[str, int] | None:
+    """Process name (a board's, or ``HUB``) -> core, for boards with cpu seconds ``loads``
+    on the cores ``cpus``; None where nothing should be pinned: as many cores as
+    processes, or fewer than two. The busiest boards (ties in name order) get
+    ``cpus[1:]``, one each; the hub and the rest share ``cpus[0]``."""
+    if len(cpus) < 2 or len(cpus) >= len(loads) + 1:
+        return None
+    busiest = sorted(loads, key=lambda name: (-loads[name], name))
+    where = {HUB: cpus[0]}
+    for i, name in enumerate(busiest):
+        where[name] = cpus[1 + i] if i < len(cpus) - 1 else cpus[0]
+    return where
+
+
+class Placement:
+    """Reads the boards' cpu time at the window's start, decides at its end and pins (``auto``).
+    The hub calls ``apply`` when its time reaches ``due_ns`` (None once decided)."""
+
+    def __init__(self, nodes, cpus: list[int] | None = None):
+        self.nodes = [node for node in nodes if node.remote]
+        self.cpus = usable_cpus() if cpus is None else cpus
+        self.due_ns = WINDOW_NS[0]
+        self._start: dict[str, float] | None = None  # each board's cpu seconds at the window's start
+        self.chosen: dict[str, int] | None = None  # what was pinned where (the summary's "placement")
+        self._hub_was = set(self.cpus)
+
+    def apply(self, boards: list) -> list:
+        """At the window's start, note the cpu times; at its end, pin the processes and return
+        the grant order: the boards with a core of their own first, then the others, each
+        part in ``boards``' order."""
+        now = {}
+        for node in self.nodes:
+            s = cpu_s(node.process.pid)
+            if s is None:
+                self.due_ns = None
+                return boards
+            now[node.name] = s
+        if self._start is None:
+            self._start, self.due_ns = now, WINDOW_NS[1]
+            return boards
+        self.due_ns = None
+        where = plan({name: s - self._start[name] for name, s in now.items()}, self.cpus)
+        if where is None:
+            return boards
+        try:
+            os.sched_setaffinity(0, {where[HUB]})
+            for node in self.nodes:
+                os.sched_setaffinity(node.process.pid, {where[node.name]})
+        except OSError:  # a board that has just died: the hub's death watch reports it
+            return boards
+        self.chosen = where
+        own = {name for name, cpu in where.items() if cpu != where[HUB]}
+        # the hub's process outlives the match (a test, a campaign's worker): restore() unpins it
+        order = [b for b in boards if b.name in own] + [b for b in boards if b.name not in own]
+        return boards if order == boards else order
+
+    def restore(self) -> None:
+        """Give the hub's thread back the cores it had (the board processes end with the match)."""
+        if self.chosen is not None:
+            try:
+                os.sched_setaffinity(0, self._hub_was)
+            except OSError:
+                pass

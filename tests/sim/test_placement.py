@@ -1,0 +1,142 @@
+"""Where a multi-process match's processes run (sim/placement.py): the rule, the pinning of
+real processes, the hub's grant order, and a capture that does not depend on any of it."""
+
+import hashlib
+import os
+import subprocess
+import sys
+import time
+
+import pytest
+
+from robocon.sim import placement
+from robocon.sim.hub import Hub
+from robocon.sim.match import MatchConfig, run_match
+from robocon.sim.placement import HUB, Placement, plan
+
+LOADS = {"gyro": 3.1, "nav": 2.7, "main": 0.9, "vision": 0.85, "mech": 0.0}  # docs/PERFORMANCE.md's per-process cpu
+
+
+def test_two_cores_give_the_busiest_board_the_core_the_hub_does_not_have():
+    assert plan(LOADS, [0, 1]) == {HUB: 0, "gyro": 1, "nav": 0, "main": 0, "vision": 0, "mech": 0}
+
+
+def test_three_cores_give_the_two_busiest_a_core_each():
+    where = plan(LOADS, [2, 5, 7])
+    assert (where[HUB], where["gyro"], where["nav"]) == (2, 5, 7)
+    assert {where[b] for b in ("main", "vision", "mech")} == {2}
+
+
+def test_nothing_is_pinned_with_a_core_for_every_process_or_with_one_core():
+    assert plan(LOADS, list(range(6))) is None  # five boards and the hub
+    assert plan(LOADS, list(range(16))) is None
+    assert plan(LOADS, [0]) is None
+
+
+def test_equal_loads_go_by_name():
+    assert plan({"b": 1.0, "a": 1.0, "c": 0.5}, [0, 1])["a"] == 1
+
+
+class _Proc:
+    def __init__(self, popen):
+        self.pid = popen.pid
+
+
+class _Node:
+    remote = True
+
+    def __init__(self, name, popen):
+        self.name, self.process = name, _Proc(popen)
+
+
+@pytest.mark.skipif(len(placement.usable_cpus()) < 2 or not os.path.exists("/proc/self/stat"),
+                    reason="pinning needs two cores and Linux's /proc")
+def test_the_process_that_works_gets_a_core_of_its_own_and_the_hub_gets_its_cores_back():
+    cpus = placement.usable_cpus()[:2]
+    before = os.sched_getaffinity(0)
+    busy = subprocess.Popen([sys.executable, "-c", "while True: pass"])
+    idle = [subprocess.Popen([sys.executable, "-c", "import time; time.sleep(60)"]) for _ in range(2)]
+    try:
+        nodes = [_Node("idle1", idle[0]), _Node("busy", busy), _Node("idle2", idle[1])]
+        p = Placement(nodes, cpus=cpus)
+        assert p.apply(nodes) is nodes and p.chosen is None  # the window's start: nothing decided yet
+        time.sleep(0.5)  # the busy child spins through the window
+        order = p.apply(nodes)
+        assert p.due_ns is None
+        assert p.chosen == {HUB: cpus[0], "busy": cpus[1], "idle1": cpus[0], "idle2": cpus[0]}
+        assert os.sched_getaffinity(busy.pid) == {cpus[1]}
+        assert os.sched_getaffinity(idle[0].pid) == os.sched_getaffinity(idle[1].pid) == {cpus[0]}
+        assert os.sched_getaffinity(0) == {cpus[0]}
+        assert [n.name for n in order] == ["busy", "idle1", "idle2"]  # the board with its own core first
+        p.restore()
+        assert os.sched_getaffinity(0) == before
+    finally:
+        os.sched_setaffinity(0, before)
+        for child in (busy, *idle):
+            child.kill()
+            child.wait()
+
+
+class _Board:
+    remote = False
+
+    def __init__(self, name, log):
+        self.name, self.log = name, log
+
+    def grant(self, t_end, deliveries):
+        self.log.append(("grant", self.name))
+
+    def collect(self):
+        self.log.append(("collect", self.name))
+        return [], 0  # something to do at once: granted every quantum
+
+
+
+class _StillWorld:
+    def step_to(self, t):
+        pass
+
+    def take_samples(self):
+        return []
+
+
+class _Reversing:
+    due_ns = 0
+
+    def apply(self, boards):
+        self.due_ns = None
+        return boards[::-1]
+
+
+def test_the_hub_grants_in_the_placement_s_order_and_takes_the_answers_in_wiring_order():
+    log = []
+    boards = [_Board(name, log) for name in ("gyro", "main", "nav")]
+    hub = Hub(boards, [], [], _StillWorld(), capture=None, quantum_ns=1_000_000, placement=_Reversing())
+    hub.run(2_000_000)  # the first quantum in wiring order; the placement decides after it
+    assert log == [("grant", "gyro"), ("grant", "main"), ("grant", "nav"),
+                   ("collect", "gyro"), ("collect", "main"), ("collect", "nav"),
+                   ("grant", "nav"), ("grant", "main"), ("grant", "gyro"),
+                   ("collect", "gyro"), ("collect", "main"), ("collect", "nav")]
+
+
+def _capture_sha(tmp_path, name, **kw) -> tuple[str, dict]:
+    out = tmp_path / name
+    summary = run_match(MatchConfig(duration_s=1.5, out=str(out), **kw))
+    return hashlib.sha256((out / "capture.rbcap").read_bytes()).hexdigest(), summary
+
+
+def test_a_pinned_match_s_capture_is_the_unpinned_one_s_and_the_in_process_one_s(tmp_path):
+    before = os.sched_getaffinity(0) if hasattr(os, "sched_getaffinity") else None
+    pinned, summary = _capture_sha(tmp_path, "auto", mode="multiprocess", affinity="auto")
+    if before is not None:
+        assert os.sched_getaffinity(0) == before  # the hub's process is unpinned after the match
+    cpus = placement.usable_cpus()
+    if 2 <= len(cpus) < 6 and os.path.exists("/proc/self/stat"):
+        chosen = summary["placement"]
+        assert chosen is not None and chosen["gyro"] != chosen[HUB]  # the busiest board, away from the hub
+    else:
+        assert summary["placement"] is None
+    unpinned, off = _capture_sha(tmp_path, "off", mode="multiprocess", affinity="off")
+    assert off["placement"] is None
+    in_process, _ = _capture_sha(tmp_path, "in", mode="inprocess")
+    assert pinned == unpinned == in_process
