@@ -545,6 +545,14 @@ def run_match(cfg: MatchConfig, progress=None, notice=None, pty_path=None) -> di
     except BoardFault as exc:  # a firmware that fails while its board is built: nothing ran
         log.close()
         _failed_at_start(match, exc, out)
+        now = time.perf_counter()
+        made = {"capture": CAPTURE_NAME, "world_log": worldlog.WORLDLOG_NAME}
+        pose = match.world.true_pose()
+        summary = _summary(cfg, match, referee, pose, None, (wall_start, now, now), capture_path, made)
+        summary["referee"]["decided_t_ns"] = None
+        summary["boards"] = {}  # no board ran: none has a report
+        summary["error"] = _error(exc)
+        _write_summary(out, summary)
         raise
     except BaseException as exc:  # Ctrl-C or SIGTERM while an attached pty waits for its program
         log.close()
@@ -597,7 +605,7 @@ def run_match(cfg: MatchConfig, progress=None, notice=None, pty_path=None) -> di
         summary["attached"] = dict(cfg.attach)
         summary["pacing"] = pacer.report()
     if fault is not None:
-        summary["error"] = {"board": fault.board, "t_ns": fault.t_ns, "cause": fault.cause}
+        summary["error"] = _error(fault)
         # board, time and cause always (a death or a hang has no traceback), the traceback if any
         with _writing(out / FAULT_LOG_NAME):
             (out / FAULT_LOG_NAME).write_text(fault.describe())
@@ -630,6 +638,11 @@ def _failed_at_start(match: Match, fault: BoardFault, out: Path) -> None:
     fault.log_path = out / FAULT_LOG_NAME
 
 
+def _error(fault: BoardFault) -> dict:
+    """summary.json's ``error``: the board, the virtual time and the cause."""
+    return {"board": fault.board, "t_ns": fault.t_ns, "cause": fault.cause}
+
+
 def _end_record(hub: Hub, fault: BoardFault | None, stopped: Stopped | None) -> dict:
     """Why the capture ends where it does (its end record, docs/CAPTURE.md)."""
     if fault is not None:
@@ -651,7 +664,8 @@ def _summary(cfg: MatchConfig, match: Match, referee, start_pose, estimated, wal
              made: dict) -> dict:
     """summary.json's content; ``walls`` are the wall-clock times of start, loop start and loop end."""
     wall_start, wall_loop, wall_end = walls
-    virtual_s = match.hub.now / S
+    hub = match.hub  # None: a board failed while the boards were built, and nothing ran
+    virtual_s = hub.now / S if hub is not None else 0.0
     loop_s = wall_end - wall_loop
     return {
         "seed": cfg.seed,
@@ -664,7 +678,7 @@ def _summary(cfg: MatchConfig, match: Match, referee, start_pose, estimated, wal
         "start_pose_true": worldlog.rounded(start_pose),
         "final_pose_true": worldlog.rounded(match.world.true_pose()),
         "final_pose_estimated": worldlog.rounded(estimated) if estimated else None,
-        "records": match.hub.records_written,
+        "records": hub.records_written if hub is not None else 0,
         "capture_sha256": _sha256(capture_path),
         "faults": [{"link": link, **_options(f)} for link, f in match.faults.items()],
         "referee": {

@@ -1,5 +1,6 @@
 """A board that raises, hangs or dies stops the match with its name, the time and the cause."""
 
+import hashlib
 import json
 import os
 import re
@@ -140,6 +141,11 @@ def test_firmware_that_fails_while_its_board_is_built_is_one_line_a_log_and_a_ca
     assert "lift table entry 7" in (tmp_path / "out" / "fault.log").read_text()
     end = CaptureReader(tmp_path / "out" / "capture.rbcap").read_end()
     assert end["reason"] == "board_failure" and end["board"] == "mech" and end["t_ns"] == 0
+    # README: after a board failure summary.json holds the error (and no board ran to report)
+    summary = json.loads((tmp_path / "out" / "summary.json").read_text())
+    assert summary["error"]["board"] == "mech" and "lift table entry 7" in summary["error"]["cause"]
+    assert summary["duration_s"] == 0.0 and summary["boards"] == {}
+    assert summary["capture_sha256"] == hashlib.sha256((tmp_path / "out" / "capture.rbcap").read_bytes()).hexdigest()
     replayed = subprocess.run([sys.executable, "-m", "robocon.cli", "replay", str(tmp_path / "out" / "capture.rbcap")],
                               capture_output=True, text=True, timeout=120, cwd=ROOT,
                               env=dict(os.environ, PYTHONPATH=str(ROOT)))
