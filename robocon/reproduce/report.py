@@ -311,10 +311,11 @@ def _label(exp, row) -> str:
     return f"run {row['run']}"  # scores: a row a run
 
 
-def chart(exp, table, path: Path) -> None:
+def chart(exp, table, path: Path, labels=None) -> None:
     """Bars of thesis (grey) and ours (colour, with its sd as a whisker) for each row and each of
-    the experiment's chart pairs."""
+    the experiment's chart pairs; ``labels``: each row's label (default: from the experiment's kind)."""
     rows = table["rows"]
+    labels = [_label(exp, r) for r in rows] if labels is None else labels
     pairs = exp.chart
     w, h, left, bottom, top = 1100, 520, 70, 70, 50
     img = np.full((h, w, 3), 255, np.uint8)
@@ -351,7 +352,7 @@ def chart(exp, table, path: Path) -> None:
                 if s:
                     xm = xt + bar + bar // 2
                     cv2.line(img, (xm, y_of(o - s)), (xm, y_of(o + s)), (0, 0, 0), 1)
-        cv2.putText(img, _label(exp, r), (int(left + i * slot + 2), h - bottom + 18), cv2.FONT_HERSHEY_SIMPLEX,
+        cv2.putText(img, labels[i], (int(left + i * slot + 2), h - bottom + 18), cv2.FONT_HERSHEY_SIMPLEX,
                     0.35, (0, 0, 0), 1, cv2.LINE_AA)
     title = f"{exp.name}: thesis (grey) and robocon ({', '.join(p[0] for p in pairs)}), {table['runs']} runs"
     cv2.putText(img, title, (left, 25), cv2.FONT_HERSHEY_SIMPLEX, 0.55, (0, 0, 0), 1, cv2.LINE_AA)

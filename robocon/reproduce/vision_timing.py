@@ -15,9 +15,11 @@ single-thread row of Table 7.2 and nothing else; every other row follows from th
 import json
 import time
 from pathlib import Path
+from types import SimpleNamespace
 
 from robocon.field.world import World
 from robocon.reproduce import experiments as exps
+from robocon.reproduce import report
 from robocon.sim.harness import BoardHarness
 from robocon.units import S
 
@@ -86,7 +88,11 @@ def reproduce(name: str, seed: int, out) -> dict:
     table = tabulate(name, seed)
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
-    paths = [out / f"{name}.{ext}" for ext in ("json", "md")]
+    paths = [out / f"{name}.{ext}" for ext in ("json", "md", "png")]
     paths[0].write_text(json.dumps(table, indent=2, ensure_ascii=False) + "\n", encoding="utf-8")
     paths[1].write_text(markdown(table), encoding="utf-8")
+    # the other tables' chart: thesis (grey) and ours, a bar pair a row
+    key = ROWS[name][0]
+    bars = SimpleNamespace(name=name, chart=(("s for 150 frames", "s_150_frames", "s_150_frames", None),))
+    report.chart(bars, table, paths[2], labels=[f"{key} {r[key]}" for r in table["rows"]])
     return {**table, "files": [str(p) for p in paths], "wall_s": time.perf_counter() - wall, "failed": []}

@@ -52,3 +52,14 @@ def test_the_markdown_sets_them_side_by_side(tables):
 def test_runs_are_refused_for_a_deterministic_table(capsys):
     assert main(["reproduce", "table-7.1", "--runs", "3"]) == 2
     assert "deterministic" in capsys.readouterr().err
+
+
+def test_each_table_has_its_chart_as_every_reproduction_does(tables):
+    import cv2
+    import numpy as np
+
+    for name in ("table-7.1", "table-7.2"):
+        img = cv2.imread(str(tables[1] / f"{name}.png"))
+        assert img is not None, f"{name}.png was not written"
+        grey = np.all(img == (170, 170, 170), axis=2)  # the thesis's bars (reproduce/report.py)
+        assert grey.sum() > 1000
