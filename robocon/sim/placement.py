@@ -22,7 +22,7 @@ import os
 
 AFFINITIES = ("auto", "off")
 DEFAULT_AFFINITY = "auto"
-WINDOW_NS = (200_000_000, 1_200_000_000)  # a second of virtual time, each board's share of the work shown
+WINDOW_NS = (200_000_000, 700_000_000)  # half a second of virtual time: each board's share of the work shows
 HUB = "hub"
 
 
