@@ -407,7 +407,7 @@ class Match:
         for node in self.boards:
             if node.remote:
                 node.wait_ready()
-        self.placement = (Placement(self.boards)
+        self.placement = (Placement(self.boards, self.quantum)
                           if cfg.mode == "multiprocess" and cfg.affinity == "auto" else None)
         self.hub = Hub(self.boards, devices, self.links, self.world, self.capture, self.quantum,
                        self.settings.wiring["lockstep.delivery"], self.placement)

@@ -13,8 +13,13 @@ the start-up: the vision laptop builds its view of the field at its first frame)
 each of the busiest boards over that window a core of its own, one fewer than the cores, and
 pins the hub and every other board to the remaining core; the hub then grants the
 boards with a core of their own first. Where there are as many cores as processes
-nothing is pinned (the scheduler has a core for each). ``off`` leaves every process
-where the scheduler puts it. Placement changes only wall time: every capture is the
+nothing is pinned (the scheduler has a core for each), nor where the busiest board works
+less than ``PIN_MIN_S_PER_QUANTUM`` a quantum: a board on a core of its own pays a wake-up
+across cores at each grant and each answer (41-54 us a round trip on this kind of machine,
+4.6 us on one core: docs/PERFORMANCE.md), which only a longer piece of work in parallel
+repays (measured: 0.93 of the unpinned wall at 1 ms and 500 us quanta, 1.1 at 100 us, where
+the gyro board works about 30 us a quantum). ``off`` leaves every process where the
+scheduler puts it. Placement changes only wall time: every capture is the
 same byte for byte (tests/sim/test_placement.py).
 """
 
@@ -24,6 +29,7 @@ AFFINITIES = ("auto", "off")
 DEFAULT_AFFINITY = "auto"
 WINDOW_NS = (200_000_000, 700_000_000)  # half a second of virtual time: each board's share of the work shows
 HUB = "hub"
+PIN_MIN_S_PER_QUANTUM = 100e-6  # about two cross-core round trips of the pipes (41-54 us each)
 
 
 def usable_cpus() -> list[int]:
@@ -45,12 +51,15 @@ def cpu_s(pid: int) -> float | None:
     return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")  # utime, stime: fields 14, 15
 
 
-def plan(loads: dict[str, float], cpus: list[int]) -> dict[str, int] | None:
-    """Process name (a board's, or ``HUB``) -> core, for boards with cpu seconds ``loads``
-    on the cores ``cpus``; None where nothing should be pinned: as many cores as
-    processes, or fewer than two. The busiest boards (ties in name order) get
-    ``cpus[1:]``, one each; the hub and the rest share ``cpus[0]``."""
+def plan(loads: dict[str, float], cpus: list[int], quanta: int = 1) -> dict[str, int] | None:
+    """Process name (a board's, or ``HUB``) -> core, for boards that used cpu seconds ``loads``
+    over ``quanta`` quanta, on the cores ``cpus``; None where nothing should be pinned: as many
+    cores as processes, fewer than two, or the busiest board under ``PIN_MIN_S_PER_QUANTUM`` a
+    quantum. The busiest boards (ties in name order) get ``cpus[1:]``, one each; the hub and
+    the rest share ``cpus[0]``."""
     if len(cpus) < 2 or len(cpus) >= len(loads) + 1:
+        return None
+    if max(loads.values(), default=0.0) < PIN_MIN_S_PER_QUANTUM * quanta:
         return None
     busiest = sorted(loads, key=lambda name: (-loads[name], name))
     where = {HUB: cpus[0]}
@@ -63,8 +72,9 @@ class Placement:
     """Reads the boards' cpu time at the window's start, decides at its end and pins (``auto``).
     The hub calls ``apply`` when its time reaches ``due_ns`` (None once decided)."""
 
-    def __init__(self, nodes, cpus: list[int] | None = None):
+    def __init__(self, nodes, quantum_ns: int, cpus: list[int] | None = None):
         self.nodes = [node for node in nodes if node.remote]
+        self.quantum_ns = quantum_ns
         self.cpus = usable_cpus() if cpus is None else cpus
         self.due_ns = WINDOW_NS[0]
         self._start: dict[str, float] | None = None  # each board's cpu seconds at the window's start
@@ -86,7 +96,8 @@ class Placement:
             self._start, self.due_ns = now, WINDOW_NS[1]
             return boards
         self.due_ns = None
-        where = plan({name: s - self._start[name] for name, s in now.items()}, self.cpus)
+        quanta = (WINDOW_NS[1] - WINDOW_NS[0]) // self.quantum_ns
+        where = plan({name: s - self._start[name] for name, s in now.items()}, self.cpus, quanta)
         if where is None:
             return boards
         try:

@@ -33,6 +33,12 @@ def test_nothing_is_pinned_with_a_core_for_every_process_or_with_one_core():
     assert plan(LOADS, [0]) is None
 
 
+def test_a_board_with_little_work_a_quantum_is_left_on_the_hub_s_core():
+    # 500 quanta: the busiest board at 3.1 s is 6.2 ms a quantum, at 0.04 s 80 us
+    assert plan(LOADS, [0, 1], quanta=500) is not None
+    assert plan({name: s / 77.5 for name, s in LOADS.items()}, [0, 1], quanta=500) is None
+
+
 def test_equal_loads_go_by_name():
     assert plan({"b": 1.0, "a": 1.0, "c": 0.5}, [0, 1])["a"] == 1
 
@@ -58,7 +64,7 @@ def test_the_process_that_works_gets_a_core_of_its_own_and_the_hub_gets_its_core
     idle = [subprocess.Popen([sys.executable, "-c", "import time; time.sleep(60)"]) for _ in range(2)]
     try:
         nodes = [_Node("idle1", idle[0]), _Node("busy", busy), _Node("idle2", idle[1])]
-        p = Placement(nodes, cpus=cpus)
+        p = Placement(nodes, 1_000_000, cpus=cpus)
         assert p.apply(nodes) is nodes and p.chosen is None  # the window's start: nothing decided yet
         time.sleep(0.5)  # the busy child spins through the window
         order = p.apply(nodes)
