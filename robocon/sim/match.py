@@ -589,10 +589,12 @@ def run_match(cfg: MatchConfig, progress=None, notice=None, pty_path=None) -> di
             final_trace = tuple(last) if last else estimated
     finally:
         board = worldlog.ESTIMATOR_BOARD
-        recorder.finish({board: final_trace} if estimated is not None and board in match.traced else {})
-        if match.hub is not None:
-            end.setdefault("t_ns", match.hub.now)
-        match.close(end)
+        try:
+            recorder.finish({board: final_trace} if estimated is not None and board in match.traced else {})
+        finally:  # a world log that cannot be written still lets every process stop and the hub unpin
+            if match.hub is not None:
+                end.setdefault("t_ns", match.hub.now)
+            match.close(end)
     made = {"capture": CAPTURE_NAME, "world_log": worldlog.WORLDLOG_NAME}
     walls = (wall_start, wall_loop, wall_end)
     summary = _summary(cfg, match, referee, start_pose, estimated, walls, capture_path, made)

@@ -40,3 +40,11 @@ class BrokenAtBuildFirmware(MechFirmware):
     def __init__(self, chip, rom=None):
         super().__init__(chip, rom)
         raise KeyError("lift table entry 7")
+
+
+class LateRaisingFirmware(MechFirmware):
+    """Breaks at 1 s, after the multi-process placement has pinned the processes (sim/placement.py)."""
+
+    def main(self):
+        yield 1000 * MS
+        raise ZeroDivisionError("division by zero in the lift PID, late")

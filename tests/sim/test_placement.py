@@ -2,6 +2,7 @@
 real processes, the hub's grant order, and a capture that does not depend on any of it."""
 
 import hashlib
+import json
 import os
 import subprocess
 import sys
@@ -21,16 +22,15 @@ def test_two_cores_give_the_busiest_board_the_core_the_hub_does_not_have():
     assert plan(LOADS, [0, 1]) == {HUB: 0, "gyro": 1, "nav": 0, "main": 0, "vision": 0, "mech": 0}
 
 
-def test_three_cores_give_the_two_busiest_a_core_each():
-    where = plan(LOADS, [2, 5, 7])
-    assert (where[HUB], where["gyro"], where["nav"]) == (2, 5, 7)
-    assert {where[b] for b in ("main", "vision", "mech")} == {2}
+def test_the_cores_given_are_the_ones_used():
+    assert plan(LOADS, [3, 6]) == {HUB: 3, "gyro": 6, "nav": 3, "main": 3, "vision": 3, "mech": 3}
 
 
-def test_nothing_is_pinned_with_a_core_for_every_process_or_with_one_core():
-    assert plan(LOADS, list(range(6))) is None  # five boards and the hub
-    assert plan(LOADS, list(range(16))) is None
+def test_nothing_is_pinned_on_a_core_count_it_was_not_measured_on():
     assert plan(LOADS, [0]) is None
+    assert plan(LOADS, [0, 1, 2]) is None  # three to five cores: not measured (a laptop's four)
+    assert plan(LOADS, list(range(6))) is None  # five boards and the hub: a core each
+    assert plan(LOADS, list(range(16))) is None
 
 
 def test_a_board_with_little_work_a_quantum_is_left_on_the_hub_s_core():
@@ -60,6 +60,7 @@ class _Node:
 def test_the_process_that_works_gets_a_core_of_its_own_and_the_hub_gets_its_cores_back():
     cpus = placement.usable_cpus()[:2]
     before = os.sched_getaffinity(0)
+    os.sched_setaffinity(0, {cpus[1]})  # the hub's own mask, not the cores it may use, is what comes back
     busy = subprocess.Popen([sys.executable, "-c", "while True: pass"])
     idle = [subprocess.Popen([sys.executable, "-c", "import time; time.sleep(60)"]) for _ in range(2)]
     try:
@@ -75,7 +76,7 @@ def test_the_process_that_works_gets_a_core_of_its_own_and_the_hub_gets_its_core
         assert os.sched_getaffinity(0) == {cpus[0]}
         assert [n.name for n in order] == ["busy", "idle1", "idle2"]  # the board with its own core first
         p.restore()
-        assert os.sched_getaffinity(0) == before
+        assert os.sched_getaffinity(0) == {cpus[1]}
     finally:
         os.sched_setaffinity(0, before)
         for child in (busy, *idle):
@@ -131,18 +132,39 @@ def _capture_sha(tmp_path, name, **kw) -> tuple[str, dict]:
     return hashlib.sha256((out / "capture.rbcap").read_bytes()).hexdigest(), summary
 
 
-def test_a_pinned_match_s_capture_is_the_unpinned_one_s_and_the_in_process_one_s(tmp_path):
-    before = os.sched_getaffinity(0) if hasattr(os, "sched_getaffinity") else None
+PINNABLE = len(placement.usable_cpus()) >= 2 and os.path.exists("/proc/self/stat")
+
+
+@pytest.fixture
+def two_cores(monkeypatch):
+    """The machine kind the rule pins on (two cores), whatever this one has."""
+    cpus = placement.usable_cpus()[:2]
+    monkeypatch.setattr(placement, "usable_cpus", lambda: cpus)
+    return cpus
+
+
+@pytest.mark.skipif(not PINNABLE, reason="pinning needs two cores and Linux's /proc")
+def test_a_pinned_match_s_capture_is_the_unpinned_one_s_and_the_in_process_one_s(tmp_path, two_cores):
+    before = os.sched_getaffinity(0)
     pinned, summary = _capture_sha(tmp_path, "auto", mode="multiprocess", affinity="auto")
-    if before is not None:
-        assert os.sched_getaffinity(0) == before  # the hub's process is unpinned after the match
-    cpus = placement.usable_cpus()
-    if 2 <= len(cpus) < 6 and os.path.exists("/proc/self/stat"):
-        chosen = summary["placement"]
-        assert chosen is not None and chosen["gyro"] != chosen[HUB]  # the busiest board, away from the hub
-    else:
-        assert summary["placement"] is None
+    assert os.sched_getaffinity(0) == before  # the hub's process is unpinned after the match
+    chosen = summary["placement"]
+    assert chosen is not None and chosen["gyro"] != chosen[HUB]  # the busiest board, away from the hub
     unpinned, off = _capture_sha(tmp_path, "off", mode="multiprocess", affinity="off")
     assert off["placement"] is None
     in_process, _ = _capture_sha(tmp_path, "in", mode="inprocess")
     assert pinned == unpinned == in_process
+
+
+@pytest.mark.skipif(not PINNABLE, reason="pinning needs two cores and Linux's /proc")
+def test_a_board_that_fails_after_the_pinning_leaves_the_hub_its_cores(tmp_path, two_cores):
+    from robocon.sim.nodes import BoardFault
+    from tests.sim.test_faults_kernel import _wiring_with
+
+    before = os.sched_getaffinity(0)
+    wiring = _wiring_with(tmp_path, "tests.sim.faulty_firmware:LateRaisingFirmware")
+    with pytest.raises(BoardFault, match="late"):
+        run_match(MatchConfig(duration_s=2.0, mode="multiprocess", out=str(tmp_path / "out"), wiring=str(wiring)))
+    assert os.sched_getaffinity(0) == before
+    summary = json.loads((tmp_path / "out" / "summary.json").read_text())
+    assert summary["error"]["board"] == "mech" and summary["placement"]["gyro"] != summary["placement"][HUB]
