@@ -38,10 +38,7 @@ PIN_MIN_S_PER_QUANTUM = 100e-6  # about two cross-core round trips of the pipes 
 
 def usable_cpus() -> list[int]:
     """The cores this process may run on (none where the platform cannot pin)."""
-    try:
-        return sorted(os.sched_getaffinity(0))
-    except (AttributeError, OSError):
-        return []
+    return sorted(_affinity())
 
 
 def cpu_s(pid: int) -> float | None:
@@ -59,8 +56,8 @@ def plan(loads: dict[str, float], cpus: list[int], quanta: int = 1) -> dict[str,
     """Process name (a board's, or ``HUB``) -> core, for boards that used cpu seconds ``loads``
     over ``quanta`` quanta, on the cores ``cpus``; None where nothing should be pinned: a core
     count the rule was not measured on (``MEASURED_CORES``), as many cores as processes, or the
-    busiest board under ``PIN_MIN_S_PER_QUANTUM`` a quantum. The busiest boards (ties in name order) get ``cpus[1:]``, one each; the hub and
-    the rest share ``cpus[0]``."""
+    busiest board under ``PIN_MIN_S_PER_QUANTUM`` a quantum. The busiest boards (ties in name
+    order) get ``cpus[1:]``, one each; the hub and the rest share ``cpus[0]``."""
     if len(cpus) not in MEASURED_CORES or len(cpus) >= len(loads) + 1:
         return None
     if max(loads.values(), default=0.0) < PIN_MIN_S_PER_QUANTUM * quanta:
@@ -130,6 +127,7 @@ class Placement:
 
 
 def _affinity() -> set[int]:
+    """This thread's cores (empty where the platform cannot say)."""
     try:
         return os.sched_getaffinity(0)
     except (AttributeError, OSError):
