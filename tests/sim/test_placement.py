@@ -168,3 +168,14 @@ def test_a_board_that_fails_after_the_pinning_leaves_the_hub_its_cores(tmp_path,
     assert os.sched_getaffinity(0) == before
     summary = json.loads((tmp_path / "out" / "summary.json").read_text())
     assert summary["error"]["board"] == "mech" and summary["placement"]["gyro"] != summary["placement"][HUB]
+
+
+@pytest.mark.skipif(not PINNABLE, reason="pinning needs two cores and Linux's /proc")
+@pytest.mark.parametrize("affinity", ["auto", "off"])
+def test_the_command_line_s_affinity_reaches_the_match(tmp_path, two_cores, affinity):
+    from robocon.cli import main
+
+    out = tmp_path / affinity
+    assert main(["match", "--duration", "1", "--no-progress", "--affinity", affinity, "--out", str(out)]) == 0
+    chosen = json.loads((out / "summary.json").read_text())["placement"]
+    assert (chosen is not None) == (affinity == "auto")
