@@ -10,12 +10,18 @@ median of the pair-by-pair ratios (B / A). Each tree runs with its own ``robocon
         match --duration 201 --no-progress
 
 (docs/PERFORMANCE.md, "The robot drives itself (issue 8)", the speed floor.) A command's
-``--out`` is given by the script, one folder a run.
+``--out`` is given by the script, one folder a run. ``--a-args`` / ``--b-args`` add options to
+one side's command, so that one checkout can be set against itself (docs/PERFORMANCE.md,
+"Session 14", the placement)::
+
+    .venv/bin/python scripts/bench_ab.py --a . --b . --a-args "--affinity off" --pairs 6 -- \\
+        match --duration 10 --no-progress
 """
 
 import argparse
 import os
 import re
+import shlex
 import statistics
 import subprocess
 import sys
@@ -62,14 +68,16 @@ def main() -> int:
     p.add_argument("--b", required=True, type=Path, help="the checkout after (B)")
     p.add_argument("--pairs", type=int, default=3)
     p.add_argument("--work", type=Path, help="where the runs write (default: a temporary folder)")
+    p.add_argument("--a-args", default="", help="options added to A's command (one string, split as a shell does)")
+    p.add_argument("--b-args", default="", help="options added to B's command")
     p.add_argument("command", nargs=argparse.REMAINDER, help="after --: the robocon command and its options")
     args = p.parse_args()
     command = args.command[1:] if args.command[:1] == ["--"] else args.command
     work = args.work or Path(tempfile.mkdtemp(prefix="bench_ab_"))
     runs = {"A": [], "B": []}
     for i in range(args.pairs):
-        for side, tree in (("A", args.a), ("B", args.b)):
-            r = run_once(tree.resolve(), command, work / f"{side}{i}")
+        for side, tree, extra in (("A", args.a, args.a_args), ("B", args.b, args.b_args)):
+            r = run_once(tree.resolve(), command + shlex.split(extra), work / f"{side}{i}")
             runs[side].append(r)
             print(f"pair {i + 1} {side}: wall {r['wall_s']:.2f} s, cpu {r['cpu_s']:.2f} s, peak {r['peak_mb']:.0f} MB",
                   flush=True)
