@@ -551,6 +551,8 @@ def run_match(cfg: MatchConfig, progress=None, notice=None, pty_path=None) -> di
         summary = _summary(cfg, match, referee, pose, None, (wall_start, now, now), capture_path, made)
         summary["referee"]["decided_t_ns"] = None
         summary["boards"] = {}  # no board ran: none has a report
+        if cfg.attach:
+            summary["attached"] = dict(cfg.attach)
         summary["error"] = _error(exc)
         _write_summary(out, summary)
         raise

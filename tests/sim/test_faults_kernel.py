@@ -132,6 +132,13 @@ def test_an_idle_board_that_dies_stops_the_match_at_once(tmp_path):
     assert _no_board_processes_left(tmp_path)
 
 
+def test_a_start_up_failure_s_summary_names_the_attached_port_as_a_run_s_does(tmp_path):
+    result = _match(tmp_path, "BrokenAtBuildFirmware", "inprocess", "--attach", "vision=loop://")
+    assert result.returncode == 3, result.stderr
+    summary = json.loads((tmp_path / "out" / "summary.json").read_text())
+    assert summary["attached"] == {"vision": "loop://"} and summary["error"]["board"] == "mech"
+
+
 @pytest.mark.parametrize("mode", ["multiprocess", "inprocess"])
 def test_firmware_that_fails_while_its_board_is_built_is_one_line_a_log_and_a_capture(tmp_path, mode):
     result = _match(tmp_path, "BrokenAtBuildFirmware", mode)

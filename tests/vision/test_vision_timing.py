@@ -62,4 +62,5 @@ def test_each_table_has_its_chart_as_every_reproduction_does(tables):
         img = cv2.imread(str(tables[1] / f"{name}.png"))
         assert img is not None, f"{name}.png was not written"
         grey = np.all(img == (170, 170, 170), axis=2)  # the thesis's bars (reproduce/report.py)
-        assert grey.sum() > 1000
+        ours = np.all(img == (200, 120, 40), axis=2)  # ours, the chart's first colour
+        assert grey.sum() > 1000 and ours.sum() > 1000
