@@ -311,12 +311,10 @@ def _label(exp, row) -> str:
     return f"run {row['run']}"  # scores: a row a run
 
 
-def chart(exp, table, path: Path, labels=None) -> None:
-    """Bars of thesis (grey) and ours (colour, with its sd as a whisker) for each row and each of
-    the experiment's chart pairs; ``labels``: each row's label (default: from the experiment's kind)."""
+def chart(table_name: str, pairs, table, path: Path, labels: list[str]) -> None:
+    """Bars of thesis (grey) and ours (colour, with its sd as a whisker) for each row and each
+    chart pair (label, thesis key, robocon key, robocon sd key or None), under the rows' ``labels``."""
     rows = table["rows"]
-    labels = [_label(exp, r) for r in rows] if labels is None else labels
-    pairs = exp.chart
     w, h, left, bottom, top = 1100, 520, 70, 70, 50
     img = np.full((h, w, 3), 255, np.uint8)
     values = []
@@ -354,7 +352,7 @@ def chart(exp, table, path: Path, labels=None) -> None:
                     cv2.line(img, (xm, y_of(o - s)), (xm, y_of(o + s)), (0, 0, 0), 1)
         cv2.putText(img, labels[i], (int(left + i * slot + 2), h - bottom + 18), cv2.FONT_HERSHEY_SIMPLEX,
                     0.35, (0, 0, 0), 1, cv2.LINE_AA)
-    title = f"{exp.name}: thesis (grey) and robocon ({', '.join(p[0] for p in pairs)}), {table['runs']} runs"
+    title = f"{table_name}: thesis (grey) and robocon ({', '.join(p[0] for p in pairs)}), {table['runs']} runs"
     cv2.putText(img, title, (left, 25), cv2.FONT_HERSHEY_SIMPLEX, 0.55, (0, 0, 0), 1, cv2.LINE_AA)
     if not cv2.imwrite(str(path), img):
         raise OSError(f"cannot write {path}")
@@ -366,5 +364,5 @@ def write(table: dict, exp, out: Path) -> list[Path]:
     paths = [out / f"{exp.name}.{ext}" for ext in ("json", "md", "png")]
     paths[0].write_text(json.dumps(table, indent=2, ensure_ascii=False) + "\n", encoding="utf-8")
     paths[1].write_text(markdown(exp, table), encoding="utf-8")
-    chart(exp, table, paths[2])
+    chart(exp.name, exp.chart, table, paths[2], [_label(exp, r) for r in table["rows"]])
     return paths

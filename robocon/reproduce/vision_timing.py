@@ -15,7 +15,6 @@ single-thread row of Table 7.2 and nothing else; every other row follows from th
 import json
 import time
 from pathlib import Path
-from types import SimpleNamespace
 
 from robocon.field.world import World
 from robocon.reproduce import experiments as exps
@@ -93,6 +92,6 @@ def reproduce(name: str, seed: int, out) -> dict:
     paths[1].write_text(markdown(table), encoding="utf-8")
     # the other tables' chart: thesis (grey) and ours, a bar pair a row
     key = ROWS[name][0]
-    bars = SimpleNamespace(name=name, chart=(("s for 150 frames", "s_150_frames", "s_150_frames", None),))
-    report.chart(bars, table, paths[2], labels=[f"{key} {r[key]}" for r in table["rows"]])
+    report.chart(name, (("s for 150 frames", "s_150_frames", "s_150_frames", None),), table, paths[2],
+                 [f"{key} {r[key]}" for r in table["rows"]])
     return {**table, "files": [str(p) for p in paths], "wall_s": time.perf_counter() - wall, "failed": []}

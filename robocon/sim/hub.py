@@ -138,7 +138,7 @@ class Hub:
                 self.step(self.now + q, defer=True)
                 if watch is not None:
                     watch.check()
-                if placement is not None and placement.due_ns is not None and self.now >= placement.due_ns:
+                if placement is not None and self.now >= placement.due_ns:
                     self._grant_order = placement.apply(self.boards)
                 if progress is not None:
                     progress(self.now)

@@ -546,7 +546,7 @@ def run_match(cfg: MatchConfig, progress=None, notice=None, pty_path=None) -> di
         log.close()
         _failed_at_start(match, exc, out)
         now = time.perf_counter()
-        made = {"capture": CAPTURE_NAME, "world_log": worldlog.WORLDLOG_NAME}
+        made = _first_outputs()
         pose = match.world.true_pose()
         summary = _summary(cfg, match, referee, pose, None, (wall_start, now, now), capture_path, made)
         summary["referee"]["decided_t_ns"] = None
@@ -597,7 +597,7 @@ def run_match(cfg: MatchConfig, progress=None, notice=None, pty_path=None) -> di
             if match.hub is not None:
                 end.setdefault("t_ns", match.hub.now)
             match.close(end)
-    made = {"capture": CAPTURE_NAME, "world_log": worldlog.WORLDLOG_NAME}
+    made = _first_outputs()
     walls = (wall_start, wall_loop, wall_end)
     summary = _summary(cfg, match, referee, start_pose, estimated, walls, capture_path, made)
     # world.referee.end_after_takes: when the run's outcome was decided and it ended there (or None; a
@@ -610,10 +610,7 @@ def run_match(cfg: MatchConfig, progress=None, notice=None, pty_path=None) -> di
         summary["pacing"] = pacer.report()
     if fault is not None:
         summary["error"] = _error(fault)
-        # board, time and cause always (a death or a hang has no traceback), the traceback if any
-        with _writing(out / FAULT_LOG_NAME):
-            (out / FAULT_LOG_NAME).write_text(fault.describe())
-        fault.log_path = out / FAULT_LOG_NAME
+        _write_fault_log(out, fault)
     if stopped is not None:
         summary["stopped"] = {"signal": stopped.signal_name, "t_ns": stopped.t_ns}
         _write_summary(out, summary)
@@ -637,9 +634,19 @@ def _failed_at_start(match: Match, fault: BoardFault, out: Path) -> None:
     which board and why, every process started so far is stopped."""
     match.close({"reason": "board_failure", "t_ns": 0, "board": fault.board, "fault_t_ns": fault.t_ns,
                  "cause": fault.cause, "kind": fault.kind})
+    _write_fault_log(out, fault)
+
+
+def _write_fault_log(out: Path, fault: BoardFault) -> None:
+    """fault.log: board, time and cause always (a death or a hang has no traceback), the traceback if any."""
     with _writing(out / FAULT_LOG_NAME):
         (out / FAULT_LOG_NAME).write_text(fault.describe())
     fault.log_path = out / FAULT_LOG_NAME
+
+
+def _first_outputs() -> dict:
+    """summary.json's ``outputs`` before any picture is drawn: the capture and the world log."""
+    return {"capture": CAPTURE_NAME, "world_log": worldlog.WORLDLOG_NAME}
 
 
 def _error(fault: BoardFault) -> dict:

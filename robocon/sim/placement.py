@@ -26,6 +26,8 @@ watchdog (``--watchdog``) runs out for a board slowed past it, pinned or not.
 
 import os
 
+from robocon.units import NEVER
+
 AFFINITIES = ("auto", "off")
 DEFAULT_AFFINITY = "auto"
 WINDOW_NS = (200_000_000, 700_000_000)  # half a second of virtual time: each board's share of the work shows
@@ -71,7 +73,7 @@ def plan(loads: dict[str, float], cpus: list[int], quanta: int = 1) -> dict[str,
 
 class Placement:
     """Reads the boards' cpu time at the window's start, decides at its end and pins (``auto``).
-    The hub calls ``apply`` when its time reaches ``due_ns`` (None once decided)."""
+    The hub calls ``apply`` when its time reaches ``due_ns`` (``NEVER`` once decided)."""
 
     def __init__(self, nodes, quantum_ns: int, cpus: list[int] | None = None):
         self.nodes = [node for node in nodes if node.remote]
@@ -91,13 +93,13 @@ class Placement:
         for node in self.nodes:
             s = cpu_s(node.process.pid)
             if s is None:
-                self.due_ns = None
+                self.due_ns = NEVER
                 return boards
             now[node.name] = s
         if self._start is None:
             self._start, self.due_ns = now, WINDOW_NS[1]
             return boards
-        self.due_ns = None
+        self.due_ns = NEVER
         quanta = (WINDOW_NS[1] - WINDOW_NS[0]) // self.quantum_ns
         where = plan({name: s - self._start[name] for name, s in now.items()}, self.cpus, quanta)
         if where is None:

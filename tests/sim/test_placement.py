@@ -14,6 +14,7 @@ from robocon.sim import placement
 from robocon.sim.hub import Hub
 from robocon.sim.match import MatchConfig, run_match
 from robocon.sim.placement import HUB, Placement, plan
+from robocon.units import NEVER
 
 LOADS = {"gyro": 3.1, "nav": 2.7, "main": 0.9, "vision": 0.85, "mech": 0.0}  # docs/PERFORMANCE.md's per-process cpu
 
@@ -69,7 +70,7 @@ def test_the_process_that_works_gets_a_core_of_its_own_and_the_hub_gets_its_core
         assert p.apply(nodes) is nodes and p.chosen is None  # the window's start: nothing decided yet
         time.sleep(0.5)  # the busy child spins through the window
         order = p.apply(nodes)
-        assert p.due_ns is None
+        assert p.due_ns == NEVER
         assert p.chosen == {HUB: cpus[0], "busy": cpus[1], "idle1": cpus[0], "idle2": cpus[0]}
         assert os.sched_getaffinity(busy.pid) == {cpus[1]}
         assert os.sched_getaffinity(idle[0].pid) == os.sched_getaffinity(idle[1].pid) == {cpus[0]}
@@ -111,7 +112,7 @@ class _Reversing:
     due_ns = 0
 
     def apply(self, boards):
-        self.due_ns = None
+        self.due_ns = NEVER
         return boards[::-1]
 
 
