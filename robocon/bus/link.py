@@ -2,8 +2,8 @@
 
 A link is a pure, deterministic function of the records fed to it: the hub calls
 ``feed(rec)`` with every record of the link in time order (node outputs:
-characters, configurations, wire edges, SPI frames and loads), then once per
-quantum ``flush(horizon_ns)``, which returns
+characters, configurations, wire edges, SPI frames and loads), then at the end of
+the quantum ``flush(horizon_ns)``, which returns
 
 - deliveries ``Delivery(t_ns, node, port, payload)``: ``t_ns`` is the *physical*
   time the receiver gets it (the hub adds the lockstep latency and clamps);
@@ -14,7 +14,9 @@ quantum ``flush(horizon_ns)``, which returns
 
 Records fed with ``t_ns < horizon_ns`` are all the link will ever be told about
 that time; a link holds back what depends on the future (an RS-485 character
-still on the wire at the horizon) and resolves it at a later flush.
+still on the wire at the horizon) and resolves it at a later flush. The hub flushes a
+link only in a quantum it was fed in, and after that while ``busy()`` says it holds
+something; a link that is neither would return nothing.
 """
 
 from typing import NamedTuple
@@ -63,6 +65,14 @@ class Link:
         if len(out) > 1:
             out.sort(key=_t_of)
         return out, notes
+
+    def busy(self) -> bool:
+        """After a flush: whether the link holds something a later flush resolves with no new
+        record (a character still on the wire at the horizon). The hub flushes a link only in
+        a quantum it was fed in, and after that while it is busy; the flush of a link neither
+        fed nor busy returns nothing and changes nothing, so skipping it changes no output.
+        Here: never (what a plain link resolves, it resolves at its first flush)."""
+        return False
 
 
 _NOTHING = ((), ())

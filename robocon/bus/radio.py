@@ -89,6 +89,10 @@ class RadioLink(Link):
             del air[:i]
         return super().flush(horizon_ns)
 
+    def busy(self) -> bool:
+        """Packets still in the air are resolved at a later flush."""
+        return bool(self._air)
+
     def _resolve(self, p: list) -> None:
         _start, end, src, packet, collided = p
         if collided:

@@ -167,6 +167,10 @@ class Rs485Link(Link):
             self._fed = 0
         return super().flush(horizon_ns)
 
+    def busy(self) -> bool:
+        """The opposite of flush's idle bus: characters kept, DE changes or a slow receiver."""
+        return bool(self._chars) or len(self._de_t) > 1 or any(rx.slow for rx in self._receivers)
+
     def _mask_index(self, t: int) -> int:
         return bisect_right(self._de_t, t) - 1
 

@@ -258,6 +258,11 @@ class UartLink(Link):
                 self._decode(rx, horizon_ns)
         return super().flush(horizon_ns)
 
+    def busy(self) -> bool:
+        """A receiver on the slow path decodes again at every flush until it has caught up."""
+        a, b = self._receivers
+        return a.slow or b.slow
+
     def _decode(self, rx: Receiver, horizon: int) -> None:
         chars = rx.chars
         # the sender's levels are known up to the horizon and to the end of its last character

@@ -183,9 +183,10 @@ class World:
         self._next_frame = round(self._frame_ns) if fps else None
 
     # -- commands ---------------------------------------------------------------
-    def _queue(self, t_ns: int, side: str, mode: str, value: float, what: str) -> None:
+    def _queue(self, t_ns: int, side: str, mode: str, value: float | tuple, what: str) -> None:
         """Queue a set-point for the first physics step it falls in (see _step); ``seq``
-        keeps commands for the same time in the order they came."""
+        keeps commands for the same time in the order they came. ``value`` is a number, or for
+        a mechanism input (``mode`` "mech") the pair (input's name, value)."""
         if t_ns < self.time_ns:
             raise ValueError(f"{what} at {t_ns} ns is before the world time {self.time_ns} ns")
         self._seq += 1

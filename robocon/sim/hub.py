@@ -11,8 +11,9 @@ For the quantum [T, T+Q) the hub
 4. merges all records of the quantum in time order and feeds them to the links,
    whose deliveries land one quantum after their physical time (the ``quantum``
    rule of ``wiring.lockstep.delivery``, the default), or at their physical time
-   and at the earliest T+Q (``physical``); the records go to the capture (in
-   ``run``, during the next quantum's grants, when the hub would only wait).
+   and at the earliest T+Q (``physical``); only the links fed in the quantum or still
+   busy are flushed (``Link.busy``); the records go to the capture (in ``run``, during
+   the next quantum's grants, when the hub would only wait).
 
 A cross-board effect is thus never early: under ``quantum`` exactly one quantum
 late; under ``physical`` a hop at least a quantum long that its link resolves at
@@ -71,6 +72,9 @@ class Hub:
         self.placement = placement  # a Placement (multi-process), or None
         self.devices = list(devices)  # nodes run in the hub before the world: run(t_end, deliveries)
         self.links = {link.name: link for link in links}
+        # the links to flush at the end of this quantum: those fed in it and those still busy
+        # (Link.busy); every link at first (a stuck wire has its deliveries ready at time 0)
+        self._live = set(self.links)
         self.world = world
         self.capture = capture
         self.quantum = quantum_ns
@@ -206,16 +210,22 @@ class Hub:
             # (ties keep the boards' order), done in C
             records = sorted(chain(*outputs, sensors), key=_by_time)
         links = self.links
+        live = self._live
         for rec in records:
             link = rec.link
             if link != "world":
                 links[link].feed(rec)
+                live.add(link)
         notes = []
         latency = self.latency
         tie = not latency
         pending = self._pending
-        for link in links.values():
+        for name, link in links.items():  # in wiring order, which orders deliveries and notes that tie
+            if name not in live:
+                continue  # neither fed nor busy: its flush would return nothing
             deliveries, annotations = link.flush(t1)
+            if not link.busy():
+                live.discard(name)
             for t, node, port, payload in deliveries:
                 landed = t + latency
                 if landed < t1:
