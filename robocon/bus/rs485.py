@@ -168,8 +168,12 @@ class Rs485Link(Link):
         return super().flush(horizon_ns)
 
     def busy(self) -> bool:
-        """The opposite of flush's idle bus: characters kept, DE changes or a slow receiver."""
-        return bool(self._chars) or len(self._de_t) > 1 or any(rx.slow for rx in self._receivers)
+        """A character not yet resolved (still on the wire at the last horizon) or a receiver on
+        the slow path. Characters kept after they were resolved, for a later character's look
+        back, and the DE timeline do not count: with neither of the two, and nothing fed (the
+        last flush pruned, or took the idle bus's return), a flush resolves nothing, decodes
+        nothing and skips its prune."""
+        return self._next < len(self._chars) or any(rx.slow for rx in self._receivers)
 
     def _mask_index(self, t: int) -> int:
         return bisect_right(self._de_t, t) - 1
