@@ -1,9 +1,9 @@
 """What a quantum costs the hub itself: the lockstep's own work when no board has anything to do.
 
 Builds the hub of a match (robocon/sim/hub.py) with the default wiring's links (their real
-models, every flush) and stand-in nodes in the boards' and devices' places: ``idle`` nodes,
+models, flushed as the hub flushes them) and stand-in nodes in the boards' and devices' places: ``idle`` nodes,
 which have no event of their own and so are never granted (the hub's quiet quantum: the
-deliveries due, the devices' loop, the world's step, the grants' loop, the links' flushes),
+deliveries due, the devices' loop, the world's step, the grants' loop, the links' flushes: none, no link being fed),
 and ``granted`` nodes, which ask to be run every quantum and say nothing (the same plus a
 grant and a collect per node: the floor under a board that polls every quantum). The world is
 an empty PlaybackWorld (it steps and samples nothing); the capture a NullSink. Prints the
