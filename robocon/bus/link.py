@@ -14,9 +14,10 @@ the quantum ``flush(horizon_ns)``, which returns
 
 Records fed with ``t_ns < horizon_ns`` are all the link will ever be told about
 that time; a link holds back what depends on the future (an RS-485 character
-still on the wire at the horizon) and resolves it at a later flush. The hub flushes a
-link only in a quantum it was fed in, and after that while ``busy()`` says it holds
-something; a link that is neither would return nothing.
+still on the wire at the horizon) and resolves it at a later flush. The hub flushes every
+link at the first quantum (a stuck line's level is ready at time 0), then a link only in
+a quantum it was fed in and after that while ``busy()`` says it holds something; the flush
+of a link that is neither would return nothing.
 """
 
 from typing import NamedTuple
