@@ -581,9 +581,19 @@ def run_match(cfg: MatchConfig, progress=None, notice=None, pty_path=None) -> di
         except Stopped as exc:
             stopped = exc
         wall_end = time.perf_counter()
-        end = _end_record(match.hub, fault, stopped)
         # stopped in the middle of a quantum, a board may still owe the hub its answer
-        reports = {} if stopped is not None and not stopped.clean else _reports(match, fault)
+        if stopped is not None and not stopped.clean:
+            reports = {}
+        else:
+            try:
+                reports = _reports(match, fault)
+            except BoardFault as exc:
+                # a board the hub had not granted a quantum for a while (nothing to do) hung or
+                # died, and its report was the first thing it was asked for: the failure of the
+                # match, at the time it was noticed, as if met in a grant
+                fault = exc
+                reports = _reports(match, fault)
+        end = _end_record(match.hub, fault, stopped)
         if fault is None:
             report = reports.get(worldlog.ESTIMATOR_BOARD, {})
             pose, last = report.get("pose"), report.get("trace")

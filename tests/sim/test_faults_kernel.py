@@ -132,6 +132,34 @@ def test_an_idle_board_that_dies_stops_the_match_at_once(tmp_path):
     assert _no_board_processes_left(tmp_path)
 
 
+def test_an_idle_board_that_hangs_is_a_board_failure_with_its_log_summary_and_end_record(tmp_path):
+    """The mechanism board has nothing to do in a short match (no task asks for the mechanism),
+    so the hub grants it no quantum: stopped (SIGSTOP) it hangs unseen, and the first thing it is
+    asked for is its report at the end. That must be the match's failure, as a hang in a grant is:
+    exit 3, fault.log, summary.json's error, and a capture whose end record says so."""
+    proc = _start_match(tmp_path, "--duration", "15", "--watchdog", "1")
+    try:
+        mech = _wait_for_boards(proc)["mech"]
+        time.sleep(2.5)  # past the mechanism board's start-up: from then on it waits for a command
+        os.kill(mech, signal.SIGSTOP)
+        _, stderr = proc.communicate(timeout=60)
+    finally:
+        proc.kill()
+        proc.wait()
+    assert proc.returncode == 3, stderr
+    line = stderr.strip().splitlines()[-1]
+    assert re.search(r"board mech failed at \d+\.\d+ s: no answer for 1 s of wall time", line), line
+    assert "Traceback" not in stderr
+    out = tmp_path / "out"
+    assert "mech" in (out / "fault.log").read_text()
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["error"]["board"] == "mech"
+    assert "mech" not in summary["boards"] and "nav" in summary["boards"]  # the others still report
+    end = CaptureReader(out / "capture.rbcap").read_end()
+    assert end["reason"] == "board_failure" and end["board"] == "mech" and end["kind"] == "hung", end
+    assert _no_board_processes_left(tmp_path)
+
+
 def test_a_start_up_failure_s_summary_names_the_attached_port_as_a_run_s_does(tmp_path):
     result = _match(tmp_path, "BrokenAtBuildFirmware", "inprocess", "--attach", "vision=loop://")
     assert result.returncode == 3, result.stderr
