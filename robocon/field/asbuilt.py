@@ -21,23 +21,23 @@ Magnitudes and their reasons: docs/FIELD.md, "Error causes".
 import dataclasses
 
 from robocon.field.rng import component_rng
-from robocon.settings import Section
+from robocon.settings import Section, at_least
 
 PLACEMENT = Section("world.placement", {
     "start_sigma_mm": (3.0, "mm", "assumed (4.3.4, Table 4.2's text: the start placement): sigma of the robot's "
                        "position against its start mark along x and along y; placed by hand against painted "
-                       "start-zone marks, ~1.5 mm at the chassis edge plus the marks' own paint error"),
+                       "start-zone marks, ~1.5 mm at the chassis edge plus the marks' own paint error", at_least(0.0)),
     "start_sigma_deg": (0.25, "deg", "assumed (4.3.4: 'the field's white lines are not accurate, which put the "
                         "start angle off'): sigma of the start heading; a 600 mm chassis side against a start "
                         "line, each end off by ~1.5 mm (0.20 deg), and that line's own direction off by ~2 mm "
-                        "over 1 m (0.16 deg)"),
+                        "over 1 m (0.16 deg)", at_least(0.0)),
 })
 
 LINES = Section("world.lines", {
     "paint_sigma_mm": (3.0, "mm", "assumed (4.3.4: the field's white lines are not accurate): sigma of each painted "
                        "line's offset from its nominal place; laid out with a steel tape from the field's edge "
                        "(class II: +/-(0.3 + 0.2 L/m) mm, 1.9 mm at 8 m) and taped or painted between the marked "
-                       "ends (~1 mm each way)"),
+                       "ends (~1 mm each way)", at_least(0.0)),
 })
 
 #: the error causes these sections hold (config.idealise zeroes them)

@@ -25,33 +25,35 @@ import numpy as np
 
 from robocon.field.draw import BLOCK_BGR, footprint, render_top_down
 from robocon.field.rng import component_rng
-from robocon.settings import Section
+from robocon.settings import Above, Section, at_least
 
 _MOUNT = "assumed: the thesis is silent on the webcam's mount (3.6.2, 7.2)"
 SECTION = Section("world.camera", {
     "fps": (30.0, "frames/s", "assumed: the webcam's 320 x 240 mode; Table 7.2's single loop, 164.7 ms a frame, is 4.94 of its "
-                              "periods, as a loop that grabs each frame as it comes would take (docs/VISION.md); 0: no frames"),
-    "width": (320, "px", "assumed: a 2008 webcam frame, resized for frame rate (7.2.1 cvResize)"),
-    "height": (240, "px", "assumed: see width"),
-    "hfov_deg": (50.0, "deg", "assumed: an ordinary webcam without a wide-angle lens (3.6.2: it distorts colour)"),
+                              "periods, as a loop that grabs each frame as it comes would take (docs/VISION.md); 0: no frames",
+                              at_least(0.0)),
+    "width": (320, "px", "assumed: a 2008 webcam frame, resized for frame rate (7.2.1 cvResize)", Above(0.0)),
+    "height": (240, "px", "assumed: see width", Above(0.0)),
+    "hfov_deg": (50.0, "deg", "assumed: an ordinary webcam without a wide-angle lens (3.6.2: it distorts colour)",
+                 Above(0.0)),
     "mount_x_mm": (250.0, "mm", _MOUNT + "; ahead of the rotation centre on the robot's axis"),
-    "height_mm": (450.0, "mm", _MOUNT + "; lens height above the floor"),
+    "height_mm": (450.0, "mm", _MOUNT + "; lens height above the floor", Above(0.0)),
     "tilt_deg": (30.0, "deg", _MOUNT + "; looking forward and down, the floor in view from 0.64 to 2.6 m ahead of the rotation centre (the block search reaches 2 m, docs/VISION.md)"),
-    "texture_px_per_mm": (0.25, "px/mm", "numerical: resolution of the floor texture warped into the view"),
-    "near_mm": (60.0, "mm", "numerical: near clipping plane of the prism projection"),
-    "max_range_mm": (6000.0, "mm", "numerical: raised things farther than this are not drawn"),
+    "texture_px_per_mm": (0.25, "px/mm", "numerical: resolution of the floor texture warped into the view", Above(0.0)),
+    "near_mm": (60.0, "mm", "numerical: near clipping plane of the prism projection", Above(0.0)),
+    "max_range_mm": (6000.0, "mm", "numerical: raised things farther than this are not drawn", Above(0.0)),
     "colour_gain": ([0.92, 1.0, 1.10], "", "assumed: B, G, R colour cast of an ordinary webcam (3.6.2)"),
     "exposure_target": (128.0, "grey levels", "assumed: the webcam's auto exposure sets its gain so that the frame's mean "
                                               "luminance (before the hall's lighting swing and flicker, which it is too "
-                                              "slow to follow) is mid-grey; 0 = a fixed gain of 1"),
-    "light_amp": (0.10, "", "assumed: slow brightness swing of the hall lighting, a fraction"),
-    "light_period_s": (7.0, "s", "assumed: period of that swing"),
-    "flicker": (0.03, "", "assumed: frame-to-frame brightness jitter, a fraction"),
-    "noise_sigma": (3.0, "grey levels", "assumed: sensor noise of a cheap webcam"),
-    "robot_height_mm": (400.0, "mm", "assumed: height of the other robots' striped sides (7.2.2)"),
+                                              "slow to follow) is mid-grey; 0 = a fixed gain of 1", Above(0.0)),
+    "light_amp": (0.10, "", "assumed: slow brightness swing of the hall lighting, a fraction", at_least(0.0)),
+    "light_period_s": (7.0, "s", "assumed: period of that swing", Above(0.0)),
+    "flicker": (0.03, "", "assumed: frame-to-frame brightness jitter, a fraction", at_least(0.0)),
+    "noise_sigma": (3.0, "grey levels", "assumed: sensor noise of a cheap webcam", at_least(0.0)),
+    "robot_height_mm": (400.0, "mm", "assumed: height of the other robots' striped sides (7.2.2)", Above(0.0)),
     "robot_uprights": (24, "", "assumed: dark uprights drawn on each side of another robot (its frame, cables, "
-                               "holes: what makes it 'complex' to Canny, 7.2.2)"),
-    "robot_rails": (5, "", "assumed: dark rails drawn across each side of another robot"),
+                               "holes: what makes it 'complex' to Canny, 7.2.2)", at_least(0.0)),
+    "robot_rails": (5, "", "assumed: dark rails drawn across each side of another robot", at_least(0.0)),
 })
 CAMERA_DEFAULTS = SECTION.defaults
 SKY = (30, 30, 30)

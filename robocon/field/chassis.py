@@ -20,25 +20,27 @@ import pymunk
 
 from robocon.field import chipmunk as cp
 from robocon.field.motor_box import MotorBox
-from robocon.settings import Section
+from robocon.settings import Above, Section, at_least
 
 _ASSUMED = "assumed: the thesis gives no masses or dimensions of the chassis (docs/FIELD.md, Chassis)"
 
 #: All assumed (the thesis gives no masses or dimensions of the chassis); docs/FIELD.md.
 SECTION = Section("world.chassis", {
-    "mass_kg": (30.0, "kg", _ASSUMED + "; a 2008 contest robot with lift and gripper"),
-    "length_mm": (600.0, "mm", _ASSUMED + "; footprint front-back, within a contest robot's size limit"),
-    "width_mm": (600.0, "mm", _ASSUMED + "; footprint across"),
-    "front_mm": (350.0, "mm", _ASSUMED + "; the body outline reaches this far ahead of the rotation centre (4.3.4)"),
+    "mass_kg": (30.0, "kg", _ASSUMED + "; a 2008 contest robot with lift and gripper", Above(0.0)),
+    "length_mm": (600.0, "mm", _ASSUMED + "; footprint front-back, within a contest robot's size limit", Above(0.0)),
+    "width_mm": (600.0, "mm", _ASSUMED + "; footprint across", Above(0.0)),
+    "front_mm": (350.0, "mm", _ASSUMED + "; the body outline reaches this far ahead of the rotation centre (4.3.4)",
+                 Above(0.0)),
     "cg_x_mm": (50.0, "mm", _ASSUMED + "; centre of mass ahead of the axle (castor at the front)"),
-    "drive_track_mm": (500.0, "mm", _ASSUMED + "; distance between the driven wheels"),
-    "drive_load_share": (0.7, "", _ASSUMED + "; share of the weight on the two driven wheels, the rest on the castor"),
-    "mu_static": (0.8, "", "assumed: rubber on a painted board"),
-    "mu_kinetic": (0.7, "", "assumed: rubber sliding on a painted board, a little below the static"),
-    "rim_mass_kg": (0.6, "kg", _ASSUMED + "; wheel and motor rotor reflected to the rim"),
-    "rolling_resistance": (0.015, "", "assumed: castor and bearings, a fraction of the weight"),
-    "shape_friction": (0.4, "", "assumed: the body against pillars, fence and robots"),
-    "shape_elasticity": (0.1, "", "assumed: a nearly dead impact of aluminium frames and bumpers"),
+    "drive_track_mm": (500.0, "mm", _ASSUMED + "; distance between the driven wheels", Above(0.0)),
+    "drive_load_share": (0.7, "", _ASSUMED + "; share of the weight on the two driven wheels, the rest on the castor",
+                         Above(0.0)),
+    "mu_static": (0.8, "", "assumed: rubber on a painted board", at_least(0.0)),
+    "mu_kinetic": (0.7, "", "assumed: rubber sliding on a painted board, a little below the static", at_least(0.0)),
+    "rim_mass_kg": (0.6, "kg", _ASSUMED + "; wheel and motor rotor reflected to the rim", Above(0.0)),
+    "rolling_resistance": (0.015, "", "assumed: castor and bearings, a fraction of the weight", at_least(0.0)),
+    "shape_friction": (0.4, "", "assumed: the body against pillars, fence and robots", at_least(0.0)),
+    "shape_elasticity": (0.1, "", "assumed: a nearly dead impact of aluminium frames and bumpers", at_least(0.0)),
 })
 CHASSIS_DEFAULTS = SECTION.defaults
 

@@ -16,11 +16,11 @@ import copy
 
 from robocon.field import (asbuilt, camera, chassis, contact, encoders, fibre, gyro, mechanism, motor_box, operator,
                            referee)
-from robocon.settings import KIND_NAMES, Section, kind_of
+from robocon.settings import Above, KIND_NAMES, Section, kind_of
 
 TOP = Section("world", {
     "field": (None, "", "path of a field file; none = the package's field.toml (docs/FIELD.md)"),
-    "physics_dt_ns": (1_000_000, "ns", "numerical: the fixed physics step, 1 ms (at most 1 ms)"),
+    "physics_dt_ns": (1_000_000, "ns", "numerical: the fixed physics step, 1 ms (at most 1 ms)", Above(0.0)),
     "start": (None, "mm, mm, deg", "(x, y, heading) of our robot's start mark; none = the field's "
                                    "robots.robot.start. The robot stands there off by world.placement's errors"),
     "others": (None, "", "the other robots: none = others.DEFAULT_OTHERS, {} = none, or name -> {...} (others.py)"),

@@ -15,10 +15,11 @@ Its level reaches the main board as the sensor sample ``(t, "main", "contact",
 
 from math import cos, sin
 
-from robocon.settings import Section
+from robocon.settings import Section, at_least
 
 SECTION = Section("world.contact", {
-    "lever_mm": (10.0, "mm", "assumed: a microswitch roller lever, a few mm of travel ahead of the bumper"),
+    "lever_mm": (10.0, "mm", "assumed: a microswitch roller lever, a few mm of travel ahead of the bumper",
+                 at_least(0.0)),
     "kinds": (["bridge_pillar", "central_pillar"], "",
               "4.2.2: the bridge pillars; the central pillars are fixed points too"),
 })

@@ -19,31 +19,34 @@ Tables 4.4/4.5, matching the thesis' "accuracy was acceptable in practice".
 from math import floor, pi
 
 from robocon.field.rng import UniformBlock, component_rng
-from robocon.settings import Section
+from robocon.settings import Above, Section, at_least
 
 SECTION = Section("world.encoders", {
-    "lines": (200, "counts/rev", "thesis 3.5.4: OMRON 200-line incremental encoders, counted 1x"),
+    "lines": (200, "counts/rev", "thesis 3.5.4: OMRON 200-line incremental encoders, counted 1x", Above(0.0)),
     "wheel_diameter_mm": (50.0, "mm", "assumed: the nominal measuring wheel, what the firmware believes "
-                          "(mcu_nav/nav.py MEASURING_WHEEL_DIAMETER_MM)"),
+                          "(mcu_nav/nav.py MEASURING_WHEEL_DIAMETER_MM)", Above(0.0)),
     "diameter_sigma": (0.002, "", "assumed, as built (4.3.1 and 4.3: wheel diameter ('轮径') and mounting errors "
                        "make the drift): sigma of each wheel's real/nominal diameter - 1, drawn per match; a 50 mm "
                        "rubber-tyred wheel: hub turned to +/-0.02 mm, tyre section +/-0.08 mm (twice on the "
-                       "diameter) and its squash under the spring load, about +/-0.15 mm, sigma 0.1 mm = 0.2 %"),
+                       "diameter) and its squash under the spring load, about +/-0.15 mm, sigma 0.1 mm = 0.2 %",
+                       at_least(0.0)),
     "diameter_error": ([0.0, 0.0], "", "a known part of the left/right relative diameter error, added to the draw "
                        "(0 = none; to try a given wheel)"),
-    "track_mm": (200.0, "mm", "assumed: nominal distance between the two measuring wheels"),
+    "track_mm": (200.0, "mm", "assumed: nominal distance between the two measuring wheels", Above(0.0)),
     "track_sigma_mm": (0.5, "mm", "assumed, as built (4.3.1: mounting accuracy, '码盘安装精度'): sigma of the real "
                        "track - nominal, drawn per match; drilled holes +/-0.1 mm and where across its ~8 mm tread "
-                       "each wheel carries its load"),
+                       "each wheel carries its load", at_least(0.0)),
     "track_error_mm": (0.0, "mm", "a known part of the track error, added to the draw"),
     "toe_sigma_deg": (0.3, "deg", "assumed, as built (4.3.1: mounting accuracy): sigma of each wheel's toe angle, "
                       "drawn per match; a wheel bracket held by two M4 bolts 40 mm apart in clearance holes "
-                      "(+/-0.2 mm play each) turns up to 0.57 deg"),
+                      "(+/-0.2 mm play each) turns up to 0.57 deg", at_least(0.0)),
     "misalign_deg": ([0.0, 0.0], "deg", "a known part of the left/right toe angle, added to the draw"),
     "f_limit_hz": (4000.0, "Hz", "assumed: phase detector limit set by the anti-EMI RC filters (3.5.4); 3.14 m/s, "
-                   "just above Table 4.4's 3 m/s, so the thesis's 'acceptable in practice' holds"),
-    "loss_per_excess": (0.5, "", "assumed: above the limit a pulse is lost with p = this x (f/f_limit - 1)"),
-    "dir_glitch_p": (0.02, "", "assumed: above the limit a sample's direction bit flips with this probability"),
+                   "just above Table 4.4's 3 m/s, so the thesis's 'acceptable in practice' holds", Above(0.0)),
+    "loss_per_excess": (0.5, "", "assumed: above the limit a pulse is lost with p = this x (f/f_limit - 1)",
+                        at_least(0.0)),
+    "dir_glitch_p": (0.02, "", "assumed: above the limit a sample's direction bit flips with this probability",
+                     at_least(0.0)),
 })
 ENCODER_DEFAULTS = SECTION.defaults
 #: the as-built error causes (config.idealise zeroes them)

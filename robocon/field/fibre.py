@@ -17,20 +17,21 @@ spurious pulses at a Poisson rate.
 from math import cos, sin, sqrt
 
 from robocon.field.rng import UniformBlock, component_rng
-from robocon.settings import Section
+from robocon.settings import Above, Section, at_least
 
 SECTION = Section("world.fibre", {
-    "side_mm": (50.0, "mm", "thesis 4.3.5: side of the sensors' equilateral triangle (50 mm worked best)"),
+    "side_mm": (50.0, "mm", "thesis 4.3.5: side of the sensors' equilateral triangle (50 mm worked best)", Above(0.0)),
     "centroid_mm": ([0.0, 0.0], "mm", "assumed: the triangle's centroid on the rotation centre, where the single "
                     "sensor of 4.3.4 sat; body frame (x forward, y left)"),
     "spot_mm": (8.0, "mm", "assumed: light spot of a diffuse fibre head (1 mm core, ~60 deg emission cone) some "
                 "6 mm above the board; thesis 4.3.5 names the sensors' divergence ('发散性') as why 50 mm beat "
-                "the 47.32 mm mean; with threshold 0.5 it does not widen the line, with another it does"),
+                "the 47.32 mm mean; with threshold 0.5 it does not widen the line, with another it does", Above(0.0)),
     "threshold": (0.5, "", "assumed: the BF4R's auto-sensitivity (4.3.5) sets the switching point midway between "
-                  "the floor's and the line's reflection: half the spot on white"),
-    "response_ns": (300_000, "ns", "thesis 4.3.5: BF4R response < 0.5 ms; 0.3 ms assumed"),
-    "false_rate_hz": (0.0, "Hz", "assumed: spurious pulses per second per sensor (off by default; a fault to try)"),
-    "false_pulse_ns": (200_000, "ns", "assumed: length of a spurious pulse"),
+                  "the floor's and the line's reflection: half the spot on white", Above(0.0)),
+    "response_ns": (300_000, "ns", "thesis 4.3.5: BF4R response < 0.5 ms; 0.3 ms assumed", at_least(0.0)),
+    "false_rate_hz": (0.0, "Hz", "assumed: spurious pulses per second per sensor (off by default; a fault to try)",
+                      at_least(0.0)),
+    "false_pulse_ns": (200_000, "ns", "assumed: length of a spurious pulse", at_least(0.0)),
 })
 FIBRE_DEFAULTS = SECTION.defaults
 

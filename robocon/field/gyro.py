@@ -35,31 +35,33 @@ published noise figures of the 941-3AM were found, docs/FIELD.md "Gyro noise"):
 from math import exp, pi, sqrt
 
 from robocon.field.rng import NormalBlock, component_rng
-from robocon.settings import Section
+from robocon.settings import Above, Section, at_least
 
 SPEC_S = 180.0  # the spec's 3 minutes (thesis 3.5.3)
 
 SECTION = Section("world.gyro", {
     "scale_v_per_dps": (0.0036, "V/(deg/s)", "thesis 3.5.3: 3.6 mV/(deg/s), chosen over '600 deg/s gives 1.8 V' "
-                        "(3.6 x 600 = 2.16 V, inside the stated +/-5 V output)"),
-    "range_dps": (600.0, "deg/s", "thesis 3.5.3: +/-600 deg/s"),
-    "bandwidth_hz": (500.0, "Hz", "thesis 3.5.3: 0-500 Hz, modelled as a first-order low-pass"),
+                        "(3.6 x 600 = 2.16 V, inside the stated +/-5 V output)", Above(0.0)),
+    "range_dps": (600.0, "deg/s", "thesis 3.5.3: +/-600 deg/s", Above(0.0)),
+    "bandwidth_hz": (500.0, "Hz", "thesis 3.5.3: 0-500 Hz, modelled as a first-order low-pass", Above(0.0)),
     "bias_dps": (0.001, "deg/s", "assumed: sigma of the constant turn-on bias, taken the size of the spec's "
-                 "bias variation (3.5.3); the board's zeroing removes it whatever its size"),
+                 "bias variation (3.5.3); the board's zeroing removes it whatever its size", at_least(0.0)),
     "drift_3min_deg": (0.18, "deg", "thesis 3.5.3: '0.18 deg of drift in 3 minutes' (= 0.001 deg/s x 180 s), taken "
                        "as the 1-sigma drift of a gyro whose zero is known at the start; the bias random walk makes "
-                       "what the white noise leaves of it"),
+                       "what the white noise leaves of it", at_least(0.0)),
     "arw_dps_per_rt_s": (0.004, "deg/sqrt(s)", "assumed, no 941-3AM figure found: white rate noise density "
                          "(0.24 deg/sqrt(h)); a comparable open-loop FOG (KVH, in the NovAtel SPAN-CPT manual: "
-                         "0.0667 deg/sqrt(h) with 1 deg/h in-run bias variation) scaled by the 941-3AM's 3.6 deg/h"),
+                         "0.0667 deg/sqrt(h) with 1 deg/h in-run bias variation) scaled by the 941-3AM's 3.6 deg/h",
+                         at_least(0.0)),
     "shift_offset_v": (2.5, "V", "thesis 3.5.3 (op-amp add/subtract stage): 0 deg/s at mid-scale of the 0..5 V input"),
-    "shift_gain": (0.5, "", "thesis 3.5.3 (op-amp stage): maps +/-5 V onto 0..5 V"),
-    "adc_noise_v": (20e-6, "V", "assumed: op-amp and wiring noise on each segment mean at the ADC input"),
-    "vref_v": (5.0, "V", "thesis 3.5.3: the ADS1255's 0..5 V single-ended input range"),
+    "shift_gain": (0.5, "", "thesis 3.5.3 (op-amp stage): maps +/-5 V onto 0..5 V", Above(0.0)),
+    "adc_noise_v": (20e-6, "V", "assumed: op-amp and wiring noise on each segment mean at the ADC input",
+                    at_least(0.0)),
+    "vref_v": (5.0, "V", "thesis 3.5.3: the ADS1255's 0..5 V single-ended input range", Above(0.0)),
     # four 250 us means at the 1 ms step, so each 500 us conversion of the 2000 SPS ADS1255
     # averages its own two (module docstring)
     "segments": (4, "", "numerical: parts of a physics step the ADC-input waveform is given in (the chain holds "
-                 "with 1; docs/FIDELITY.md 'Gyro chain latency')"),
+                 "with 1; docs/FIDELITY.md 'Gyro chain latency')", Above(0.0)),
 })
 GYRO_DEFAULTS = SECTION.defaults
 #: the error causes (config.idealise zeroes them)

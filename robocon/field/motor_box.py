@@ -16,18 +16,20 @@ wheel (v = 0) therefore gets exactly ``f_max``: the box keeps pushing, the wheel
 
 from math import exp
 
-from robocon.settings import Section
+from robocon.settings import Above, Section, at_least
 
 #: Defaults, all assumed but the supply (the thesis gives only 24 V and the 3 m/s top
 #: speed of Table 4.4); see docs/FIELD.md "Motor boxes".
 SECTION = Section("world.motor_box", {
-    "supply_v": (24.0, "V", "thesis 2.3.2: 24 V Li battery, 24 V motor boxes"),
-    "v_noload_mm_s": (4000.0, "mm/s", "assumed: rim speed at 24 V with no load, above the 3 m/s of Table 4.4"),
-    "f_stall_n": (400.0, "N", "assumed: rim force at 24 V with the wheel held, before the current limit"),
-    "f_max_n": (60.0, "N", "assumed: the box's current limit at the rim, ~4 m/s^2 for the 30 kg chassis"),
-    "tau_e_s": (0.002, "s", "assumed: the electrical lag, 'very small' (5.2.1: second-order inertia with a small lag)"),
-    "kp_v_per_mm_s": (0.03, "V/(mm/s)", "assumed: P gain of the box's speed loop (~30 ms closed loop)"),
-    "ti_s": (0.05, "s", "assumed: integral time of the box's speed loop"),
+    "supply_v": (24.0, "V", "thesis 2.3.2: 24 V Li battery, 24 V motor boxes", Above(0.0)),
+    "v_noload_mm_s": (4000.0, "mm/s", "assumed: rim speed at 24 V with no load, above the 3 m/s of Table 4.4",
+                      Above(0.0)),
+    "f_stall_n": (400.0, "N", "assumed: rim force at 24 V with the wheel held, before the current limit", Above(0.0)),
+    "f_max_n": (60.0, "N", "assumed: the box's current limit at the rim, ~4 m/s^2 for the 30 kg chassis", Above(0.0)),
+    "tau_e_s": (0.002, "s", "assumed: the electrical lag, 'very small' (5.2.1: second-order inertia with a small lag)",
+                Above(0.0)),
+    "kp_v_per_mm_s": (0.03, "V/(mm/s)", "assumed: P gain of the box's speed loop (~30 ms closed loop)", Above(0.0)),
+    "ti_s": (0.05, "s", "assumed: integral time of the box's speed loop", at_least(0.0)),
 })
 MOTOR_BOX_DEFAULTS = SECTION.defaults
 

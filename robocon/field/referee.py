@@ -32,7 +32,7 @@ SECTION = Section("world.referee", {
     "press_s": (0.25, "s", "assumed: how long the operator holds the start button; at least MIN_PRESS_S "
                            "(50 ms), more than the main board's control period it is polled at",
                 at_least(MIN_PRESS_S)),
-    "place_points": (0, "points", "assumed: the thesis scores a block when it is taken (2.1.3, 7.2.1)"),
+    "place_points": (0, "points", "assumed: the thesis scores a block when it is taken (2.1.3, 7.2.1)", at_least(0.0)),
     "end_after_takes": (0, "blocks", "ours: a run ends once the referee has seen our robot take this many "
                                      "blocks (a pick-up trial's outcome is then decided, Table 5.2); 0: it "
                                      "lasts its duration", at_least(0)),

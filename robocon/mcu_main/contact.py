@@ -22,14 +22,14 @@ the first period of a closure corrects.
 
 from math import cos, hypot, radians, sin
 
-from robocon.settings import Section
+from robocon.settings import Section, at_least
 
 OPTIONS = Section("", {
     "contact_correction": (True, "", "4.2.2: the FLS corrected at a touch of a bridge pillar"),
     "contact_tolerance_mm": (150.0, "mm",
                              "our choice: well above the FLS's drift between corrections (tens of mm, Table 4.5), "
                              "well below the 1.5 m between bridge pillars; a touch farther from every pillar "
-                             "is not one"),
+                             "is not one", at_least(0.0)),
 })
 
 

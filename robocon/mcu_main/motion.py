@@ -51,7 +51,7 @@ from math import atan2, cos, degrees, hypot, radians, sin, sqrt
 from robocon.angles import heading_deg, wrap180
 from robocon.mcu_main.motor_link import SERIAL_PERIOD_S
 from robocon.mcu_main.pid import INT16_MAX, Pid
-from robocon.settings import Above, Section
+from robocon.settings import Above, Section, at_least
 
 #: The firmware's unit of angle in tracking, per degree: 0.1 deg (Appendix D's TurnAngle(-900)).
 ANGLE_UNITS_PER_DEG = 10.0
@@ -67,35 +67,39 @@ def _track(o: dict) -> float:
 
 OPTIONS = Section("", {
     "k_theta": (3.0, "mm/(0.1 deg)", "5.2.2: k = 3, found by test, on the firmware's angles in 0.1 deg "
-                                     "(Appendix D: TurnAngle(-900) is a quarter turn): 30 mm per degree"),
-    "line_kp_per_s": (4.0, "1/s", "ours: 5.2.2 line PID Kp, mm/s of wheel difference per mm of e (docs/TRACKING.md, Gains)"),
-    "line_ti_s": (0.0, "s", "ours: 5.2.2 line PID Ti, 0 = none (an integral leaves a tail of seconds)"),
-    "line_td_s": (0.0, "s", "ours: 5.2.2 line PID Td (a D on e, which holds k*theta, destabilises)"),
-    "arc_kp_per_s": (4.0, "1/s", "ours: 5.2.3 arc PID Kp (docs/TRACKING.md, Gains)"),
-    "arc_ti_s": (0.0, "s", "ours: 5.2.3 arc PID Ti, 0 = none"),
-    "arc_td_s": (0.0, "s", "ours: 5.2.3 arc PID Td"),
-    "steer_ratio": (1.0, "", "ours: PIDControl's MotorSpeed bound, |left - right| <= ratio * mean speed"),
-    "steer_min_mm_s": (200.0, "mm/s", "ours: the least bound of the wheel difference (steering at low speed)"),
-    "steer_max_mm_s": (3000.0, "mm/s", "ours: the PID accumulator's clamp (anti-windup), the drive's top speed"),
-    "v_creep_mm_s": (50.0, "mm/s", "ours: least mean speed while a segment has distance to go"),
-    "accel_mm": (300.0, "mm", "5.2.2 acceleration distance, when a segment gives none"),
-    "decel_mm": (500.0, "mm", "5.2.2 deceleration distance, when a segment gives none"),
+                                     "(Appendix D: TurnAngle(-900) is a quarter turn): 30 mm per degree",
+                                     at_least(0.0)),
+    "line_kp_per_s": (4.0, "1/s", "ours: 5.2.2 line PID Kp, mm/s of wheel difference per mm of e (docs/TRACKING.md, Gains)",
+                      at_least(0.0)),
+    "line_ti_s": (0.0, "s", "ours: 5.2.2 line PID Ti, 0 = none (an integral leaves a tail of seconds)", at_least(0.0)),
+    "line_td_s": (0.0, "s", "ours: 5.2.2 line PID Td (a D on e, which holds k*theta, destabilises)", at_least(0.0)),
+    "arc_kp_per_s": (4.0, "1/s", "ours: 5.2.3 arc PID Kp (docs/TRACKING.md, Gains)", at_least(0.0)),
+    "arc_ti_s": (0.0, "s", "ours: 5.2.3 arc PID Ti, 0 = none", at_least(0.0)),
+    "arc_td_s": (0.0, "s", "ours: 5.2.3 arc PID Td", at_least(0.0)),
+    "steer_ratio": (1.0, "", "ours: PIDControl's MotorSpeed bound, |left - right| <= ratio * mean speed", Above(0.0)),
+    "steer_min_mm_s": (200.0, "mm/s", "ours: the least bound of the wheel difference (steering at low speed)",
+                       at_least(0.0)),
+    "steer_max_mm_s": (3000.0, "mm/s", "ours: the PID accumulator's clamp (anti-windup), the drive's top speed",
+                       Above(0.0)),
+    "v_creep_mm_s": (50.0, "mm/s", "ours: least mean speed while a segment has distance to go", Above(0.0)),
+    "accel_mm": (300.0, "mm", "5.2.2 acceleration distance, when a segment gives none", at_least(0.0)),
+    "decel_mm": (500.0, "mm", "5.2.2 deceleration distance, when a segment gives none", at_least(0.0)),
     "accel_max_mm_s2": (2500.0, "mm/s^2", "ours: the most a segment's speed profile speeds up or slows down; "
                                           "shorter distances are lengthened to it (a route run faster than "
                                           "planned, Table 4.4's 3 m/s, would otherwise brake harder than the "
                                           "drive can: the boxes' current limit over the chassis mass, "
                                           "world.motor_box.f_max_n, less the steering's share)", Above(0.0)),
-    "stop_zone_mm": (500.0, "mm", "5.2.4: closed-loop stop from about 500 mm before the end"),
-    "stop_kp_per_s": (2.0, "1/s", "ours: 5.2.4 mean-speed PID Kp, mm/s per mm to go"),
-    "stop_ti_s": (0.0, "s", "ours: 5.2.4 Ti, 0 = none (an integral overshoots the end point)"),
-    "done_mm": (5.0, "mm", "ours: a stop segment is done this close to its end"),
-    "turn_first_deg": (20.0, "deg", "5.2.2: turn in place first when this far off the path's direction"),
-    "turn_done_deg": (2.0, "deg", "ours: a turn in place is done this close to its heading"),
-    "turn_gain_per_s": (3.0, "1/s", "ours: turn rate per degree of heading still to turn"),
-    "turn_accel_deg_s2": (720.0, "deg/s^2", "ours: ramp of the turn rate"),
-    "turn_creep_deg_s": (10.0, "deg/s", "ours: least turn rate while turning"),
-    "turn_rate_deg_s": (180.0, "deg/s", "ours: turn rate of a turn-first"),
-    "arc_ramp_deg": (10.0, "deg", "5.2.3: ramp of the feed-forward difference at an arc's ends"),
+    "stop_zone_mm": (500.0, "mm", "5.2.4: closed-loop stop from about 500 mm before the end", at_least(0.0)),
+    "stop_kp_per_s": (2.0, "1/s", "ours: 5.2.4 mean-speed PID Kp, mm/s per mm to go", at_least(0.0)),
+    "stop_ti_s": (0.0, "s", "ours: 5.2.4 Ti, 0 = none (an integral overshoots the end point)", at_least(0.0)),
+    "done_mm": (5.0, "mm", "ours: a stop segment is done this close to its end", at_least(0.0)),
+    "turn_first_deg": (20.0, "deg", "5.2.2: turn in place first when this far off the path's direction", at_least(0.0)),
+    "turn_done_deg": (2.0, "deg", "ours: a turn in place is done this close to its heading", at_least(0.0)),
+    "turn_gain_per_s": (3.0, "1/s", "ours: turn rate per degree of heading still to turn", at_least(0.0)),
+    "turn_accel_deg_s2": (720.0, "deg/s^2", "ours: ramp of the turn rate", Above(0.0)),
+    "turn_creep_deg_s": (10.0, "deg/s", "ours: least turn rate while turning", Above(0.0)),
+    "turn_rate_deg_s": (180.0, "deg/s", "ours: turn rate of a turn-first", Above(0.0)),
+    "arc_ramp_deg": (10.0, "deg", "5.2.3: ramp of the feed-forward difference at an arc's ends", at_least(0.0)),
     "arc_lateral_max_mm_s2": (3500.0, "mm/s^2", "ours: an arc's speed is at most sqrt(this x R), and so is the "
                                                 "speed a segment hands over to an arc: the driven wheels' grip "
                                                 "sideways (world.chassis.drive_load_share x mu_kinetic x g, the "

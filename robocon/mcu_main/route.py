@@ -40,19 +40,21 @@ wheels' mean mileage moves less than ``stall_mm`` and the heading less than
 from robocon.mcu_main import motion
 from robocon.angles import heading_deg, wrap180
 from robocon.mcu_main.motion import ArcSpeedLimit, Backward, GoArc, GoStraightLine, P2PForward, TurnAngle
-from robocon.settings import Section
+from robocon.settings import Section, at_least
 
 OPTIONS = Section("", {
     "start_delay_s": (0.5, "s", "ours: the wait between the start (the button pressed and the gyro board "
                                 "zeroed) and the route's first segment, for the operator's hand to clear the "
-                                "robot; the thesis gives none"),
-    "join_zone_mm": (100.0, "mm", "5.3: dead zone at a join, switch this far before a segment's end; ours"),
-    "stall_time_s": (0.5, "s", "ours: commanded motion without measured motion this long is a stall"),
-    "stall_mm": (10.0, "mm", "ours: mileage that counts as motion within stall_time_s"),
-    "stall_deg": (2.0, "deg", "ours: heading change that counts as motion (turns in place)"),
-    "stall_min_mm_s": (40.0, "mm/s", "ours: least wheel command that counts as commanded motion (below v_creep_mm_s)"),
+                                "robot; the thesis gives none", at_least(0.0)),
+    "join_zone_mm": (100.0, "mm", "5.3: dead zone at a join, switch this far before a segment's end; ours",
+                     at_least(0.0)),
+    "stall_time_s": (0.5, "s", "ours: commanded motion without measured motion this long is a stall", at_least(0.0)),
+    "stall_mm": (10.0, "mm", "ours: mileage that counts as motion within stall_time_s", at_least(0.0)),
+    "stall_deg": (2.0, "deg", "ours: heading change that counts as motion (turns in place)", at_least(0.0)),
+    "stall_min_mm_s": (40.0, "mm/s", "ours: least wheel command that counts as commanded motion (below v_creep_mm_s)",
+                       at_least(0.0)),
     "route_speed_mm_s": (0.0, "mm/s", "every line's and arc's top speed for this build, 0 = the route's own "
-                                      "(Tables 4.4/4.5 drive one route at 0.5..3 m/s)"),
+                                      "(Tables 4.4/4.5 drive one route at 0.5..3 m/s)", at_least(0.0)),
 })
 
 

@@ -35,16 +35,19 @@ whose estimate is more than ``vote_disagree_mm`` from two that agree is set to t
 from math import cos, fmod, radians, sin
 
 from robocon.mcu_main.fibre_inputs import NearestLine
-from robocon.settings import Section
+from robocon.settings import Section, at_least
 
 OPTIONS = Section("", {
     "single_sensor": (1, "", "4.3.4's sensor sat at the rotation centre; ours is one of the 4.3.5 triangle, "
                       "mapped to the centre", (1, 2, 3)),
-    "small_circle_mm": (30.0, "mm", "4.3.4 小圈: both coordinates within 3 cm of a crossing's lines"),
-    "outside_r_mm": (60.0, "mm", "Table 4.1 OutsideR: the Mid region around a crossing"),
-    "reload_distance_mm": (200.0, "mm", "Table 4.1 ReloadDistance: the largest update by distance; farther is Noisy"),
-    "axis_tolerance_deg": (15.0, "deg", "ours: how near a line's direction a heading counts as parallel (In 2, Mid 1)"),
-    "vote_disagree_mm": (125.0, "mm", "ours, 4.3.4's tolerance: a voting sensor this far from two that agree is wrong"),
+    "small_circle_mm": (30.0, "mm", "4.3.4 小圈: both coordinates within 3 cm of a crossing's lines", at_least(0.0)),
+    "outside_r_mm": (60.0, "mm", "Table 4.1 OutsideR: the Mid region around a crossing", at_least(0.0)),
+    "reload_distance_mm": (200.0, "mm", "Table 4.1 ReloadDistance: the largest update by distance; farther is Noisy",
+                           at_least(0.0)),
+    "axis_tolerance_deg": (15.0, "deg", "ours: how near a line's direction a heading counts as parallel (In 2, Mid 1)",
+                           at_least(0.0)),
+    "vote_disagree_mm": (125.0, "mm", "ours, 4.3.4's tolerance: a voting sensor this far from two that agree is wrong",
+                         at_least(0.0)),
 })
 
 OUT, MID1, MID2, IN1, IN2, NOISY = "Out", "Mid 1", "Mid 2", "In 1", "In 2", "Noisy"

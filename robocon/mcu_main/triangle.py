@@ -29,12 +29,13 @@ the rotation centre; at a crossing the triangle's centroid goes onto the crossin
 from math import cos, fmod, radians, sin
 
 from robocon.mcu_main.fibre_inputs import NearestLine
-from robocon.settings import Section
+from robocon.settings import Section, at_least
 
 OPTIONS = Section("", {
     "localisation": ("triangle", "", "4.3.5 triangle update; 4.3.4 single basis (one sensor); its three-sensor "
                      "voting variant; none: FLS alone (Table 4.5)", ("triangle", "single", "single_vote", "none")),
-    "triangle_tolerance_mm": (250.0, "mm", "4.3.5 容错量 250 mm: an update needs the nearest line this close"),
+    "triangle_tolerance_mm": (250.0, "mm", "4.3.5 容错量 250 mm: an update needs the nearest line this close",
+                              at_least(0.0)),
     "triangle_snap": ("centre", "", "4.3.5 as printed: the rotation centre onto the line; edge (ours): the "
                       "on-line pair's midpoint onto it", ("centre", "edge")),
 })

@@ -36,7 +36,7 @@ from robocon.mcu_main.startup import PCLK_HZ, TargetResetInit
 from robocon.mcu_nav.pins import ADC_CS, GYRO_READY
 from robocon.mcu_nav.spi0 import Spi0Transfer
 from robocon.protocols import gyro_frame
-from robocon.settings import Section
+from robocon.settings import Above, Section
 from robocon.units import signed
 
 # ADS1255 (datasheet SBAS288): commands, registers and the data-rate code we use
@@ -66,7 +66,7 @@ OPTIONS = Section("", {
                    "and the bias's wander during it, drifts the angle; with field/gyro.py's noise a board zeroed "
                    "over 20 s drifts 0.25 deg (1 sigma) in 3 minutes standing still, within 10 % of the best any "
                    "length gives (0.23 deg at 56 s, the Allan minimum sqrt(3) N/K); 20 s fits the setting time "
-                   "once the robot is placed (docs/FIELD.md, 'Gyro noise')"),
+                   "once the robot is placed (docs/FIELD.md, 'Gyro noise')", Above(0.0)),
 })
 # Slave mode: the prescaler sets only the receive time-out, 32 bit periods at
 # PCLK/SSP_CPSR (UM10120 SSPRIS RTRIS). 12 makes it 384 PCLK cycles (8.7 us), longer

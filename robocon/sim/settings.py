@@ -18,7 +18,7 @@ units and sources.
 import difflib
 from dataclasses import dataclass
 
-from robocon.settings import Section, Setting, SettingError, parse_value
+from robocon.settings import Section, Setting, SettingError, at_least, parse_value
 
 __all__ = ["DELIVERY_RULES", "INTRODUCED", "Resolved", "SettingError", "WIRING", "parse_assignment", "resolve", "table"]
 
@@ -42,7 +42,7 @@ WIRING = Section("wiring", {
         "only the other reading (sim/wiring_main_drives.toml, boxes on the main board's RS-485 bus): a "
         "motor box's processing time before it acknowledges a speed command; with the 1.04 ms of "
         "characters at 115200 baud and the lockstep's two quanta it makes the 8 ms of 5.3 "
-        "(sim/devices.py)"),
+        "(sim/devices.py)", at_least(0.0)),
 })
 
 

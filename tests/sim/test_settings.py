@@ -84,6 +84,12 @@ def test_build_options_reach_the_firmware_in_its_rom_and_the_world_its_parameter
     ({"world.gyro.bias_dps": float("nan")}, "nan is not a finite number"),  # the header is strict JSON
     ({"world.encoders.diameter_error": [0.01]}, "expected a list of 2"),  # one per wheel
     ({"world.fibre.centroid_mm": ["a", "b"]}, "world.fibre.centroid_mm: expected a number"),
+    # quantities that cannot be negative or zero (a new user's tries: each ran before, to exit 0)
+    ({"world.gyro.range_dps": -5.0}, "world.gyro.range_dps: -5.0 must be above 0"),
+    ({"world.gyro.vref_v": 0.0}, "world.gyro.vref_v: 0.0 must be above 0"),
+    ({"gyro.zero_cal_s": -1.0}, "gyro.zero_cal_s: -1.0 must be above 0"),
+    ({"world.chassis.mass_kg": 0.0}, "world.chassis.mass_kg: 0.0 must be above 0"),
+    ({"main.line_kp_per_s": -4.0}, "main.line_kp_per_s: -4.0 must be at least 0"),
 ])
 def test_a_bad_setting_is_refused_before_anything_runs(tmp_path, bad, says):
     cfg = MatchConfig(duration_s=0.05, mode="inprocess", out=str(tmp_path / "out"), wiring=str(_wiring(tmp_path)),
@@ -100,6 +106,21 @@ def test_set_on_the_command_line_one_line_and_exit_2_when_bad(tmp_path):
     twice = _cli("match", "--duration", "0.1", "--set", "world.ideal_x=1", "--set", "world.ideal_x=2",
                  "--out", str(tmp_path / "out"))
     assert twice.returncode == 2 and "given twice" in twice.stderr
+
+
+#: the number settings that may be negative: offsets and angles with a sign of their own
+SIGNED = {"world.camera.mount_x_mm", "world.camera.tilt_deg", "world.chassis.cg_x_mm",
+          "world.encoders.track_error_mm", "world.gyro.shift_offset_v"}
+
+
+def test_every_number_setting_has_a_bound_or_choices_unless_it_has_a_sign(tmp_path):
+    """A quantity that cannot be negative (a size, a mass, a rate, a gain, a noise's sigma) says
+    so, so that a wrong value is one line and exit 2 rather than a match that runs on it."""
+    table = settings.table(wiring_mod.load(wiring_mod.default_path()))
+    unbounded = {name for name, st in table.items()
+                 if isinstance(st.default, (int, float)) and not isinstance(st.default, bool)
+                 and st.bound is None and not st.choices}
+    assert unbounded == SIGNED
 
 
 def test_robocon_settings_lists_defaults_units_and_sources():
