@@ -453,11 +453,14 @@ def _cmd_record(args) -> int:
     port = None
     try:
         port = _open_serial(args.port, args.baud, lcr)
-        print(f"recording {port.name} at {args.baud} {args.line_format.upper()} into {args.out}"
-              + ("" if args.duration or args.count else " (Ctrl-C to stop)"), file=sys.stderr, flush=True)
+
+        def started():  # once the capture is open: an --out that cannot be written is the one line
+            print(f"recording {port.name} at {args.baud} {args.line_format.upper()} into {args.out}"
+                  + ("" if args.duration or args.count else " (Ctrl-C to stop)"), file=sys.stderr, flush=True)
+
         end = record(port, args.out, baud=args.baud, lcr=lcr, link=args.link, node=args.node, port_name=port.name,
                      protocol=args.protocol, duration=args.duration, count=args.count,
-                     stop=lambda: stopped[0] if stopped else None)
+                     stop=lambda: stopped[0] if stopped else None, started=started)
     except PortError as exc:
         raise BadInput(str(exc)) from None
     finally:

@@ -414,12 +414,13 @@ def recorded_header(*, link: str, node: str, port: str, baud: int, lcr: int, pro
 
 def record(port, out_path, *, baud: int = 115200, lcr: int = LCR_8N1, link: str = "recorded", node: str = "port",
            port_name: str = "port", protocol: str = "vision", duration: float | None = None,
-           count: int | None = None, stop=None, clock=time.monotonic) -> dict:
+           count: int | None = None, stop=None, clock=time.monotonic, started=None) -> dict:
     """Record what arrives on ``port`` into a capture at ``out_path`` until ``duration`` s of
     wall time, ``count`` bytes, ``stop()`` is true (the CLI's Ctrl-C; a string it returns,
     the signal's name, goes into the end record) or the other end closes the port; returns the
     end record written (``reason`` duration / count / stopped / closed, ``t_ns``, ``bytes``,
-    ``records``).
+    ``records``). ``started()``, if given, is called once the capture is open (the CLI says
+    then that it records: an ``out_path`` that cannot be written is its only line).
     A record's time: see the module docstring."""
     kind = PROTOCOLS.get(protocol)
     header = recorded_header(link=link, node=node, port=port_name, baud=baud, lcr=lcr, protocol=protocol)
@@ -427,6 +428,8 @@ def record(port, out_path, *, baud: int = 115200, lcr: int = LCR_8N1, link: str 
     got = 0
     with CaptureWriter(out_path, header) as w:
         w.write(Record(0, kind, link, RECORDER, CFG, (0, baud, lcr)))  # the recorder's end: its line format
+        if started is not None:
+            started()
         last = -frame
         start = clock()
         reason = None

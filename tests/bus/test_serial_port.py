@@ -385,6 +385,14 @@ def test_record_refuses_bad_arguments(tmp_path, capsys, args):
     assert not (tmp_path / "r.rbcap").exists()
 
 
+def test_record_into_a_folder_that_does_not_exist_is_one_line(tmp_path, capsys):
+    """The capture is opened before the recorder says it records: an --out that cannot be
+    written is the only line (it used to follow a 'recording ...' line)."""
+    says = _refused(["capture", "record", "--port", "loop://", "--duration", "0.2",
+                     "--out", str(tmp_path / "none" / "r.rbcap")], capsys)
+    assert "No such file or directory" in says and "recording" not in says
+
+
 def test_line_formats():
     assert [parse_line_format(f) for f in ("8N1", "7e2", "5N1", "8O1", "8M1", "8S2")] == [
         0x03, 0x1E, 0x00, 0x0B, 0x2B, 0x3F]
