@@ -252,9 +252,13 @@ def _cmd_settings(args) -> int:
                 row = {"name": name, "default": s.default, "unit": s.unit, "source": s.source}
                 if s.choices:
                     row["choices"] = list(s.choices)
+                if s.bound is not None:  # its lower bound: "above" it, or "at_least" it
+                    row["above" if s.bound.strict else "at_least"] = s.bound.lo
                 out.write(json.dumps(row) + "\n")
             else:
                 choices = f" ({'|'.join(map(str, s.choices))})" if s.choices else ""
+                if s.bound is not None:
+                    choices = f" ({'>' if s.bound.strict else '>='} {s.bound.lo:g})"
                 unit = f" {s.unit}" if s.unit else ""
                 out.write(f"{name} = {json.dumps(s.default)}{unit}{choices}  # {s.source}\n")
     except BrokenPipeError:

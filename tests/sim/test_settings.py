@@ -127,8 +127,11 @@ def test_robocon_settings_lists_defaults_units_and_sources():
     out = _cli("settings", "world.gyro", "--json")
     rows = [json.loads(line) for line in out.stdout.splitlines()]
     assert out.returncode == 0 and rows and all(r["name"].startswith("world.gyro.") for r in rows)
-    assert {"name": "world.gyro.range_dps", "default": 600.0}.items() <= next(
+    assert {"name": "world.gyro.range_dps", "default": 600.0, "above": 0.0}.items() <= next(
         r for r in rows if r["name"] == "world.gyro.range_dps").items()
+    assert next(r for r in rows if r["name"] == "world.gyro.bias_dps")["at_least"] == 0.0
+    text = _cli("settings", "world.gyro.range_dps").stdout
+    assert text.startswith("world.gyro.range_dps = 600.0 deg/s (> 0)  # thesis 3.5.3"), text
     assert _cli("settings", "no.such").returncode == 2
 
 
