@@ -110,19 +110,26 @@ def _wait_for_boards(proc: subprocess.Popen, names=("gyro", "main", "mech", "nav
     raise AssertionError(f"board processes never appeared: {found}")
 
 
-def test_an_idle_board_that_dies_stops_the_match_at_once(tmp_path):
-    # the vision laptop has nothing to do without camera frames: the hub never grants it
-    # a quantum, and used to run on to the end and report it failed at -0.000000 s
-    proc = _start_match(tmp_path, "--duration", "120")
+def _signal_a_board(tmp_path: Path, board: str, signum: int, after_s: float, timeout_s: float, *extra):
+    """Start a match, send ``signum`` to ``board``'s process ``after_s`` of wall time after the
+    boards appear, and return the match's exit status and stderr."""
+    proc = _start_match(tmp_path, *extra)
     try:
-        vision = _wait_for_boards(proc)["vision"]
-        time.sleep(1.0)  # some virtual time into the match
-        os.kill(vision, signal.SIGKILL)
-        _, stderr = proc.communicate(timeout=20)
+        pid = _wait_for_boards(proc)[board]
+        time.sleep(after_s)
+        os.kill(pid, signum)
+        _, stderr = proc.communicate(timeout=timeout_s)
     finally:
         proc.kill()
         proc.wait()
-    assert proc.returncode == 3, stderr
+    return proc.returncode, stderr
+
+
+def test_an_idle_board_that_dies_stops_the_match_at_once(tmp_path):
+    # the vision laptop has nothing to do without camera frames: the hub never grants it
+    # a quantum, and used to run on to the end and report it failed at -0.000000 s
+    code, stderr = _signal_a_board(tmp_path, "vision", signal.SIGKILL, 1.0, 20, "--duration", "120")
+    assert code == 3, stderr
     line = stderr.strip().splitlines()[-1]
     m = re.search(r"board vision failed at (\d+\.\d+) s: its process was killed by signal 9 \(SIGKILL\)", line)
     assert m and 0 < float(m.group(1)) < 60, line
@@ -137,16 +144,9 @@ def test_an_idle_board_that_hangs_is_a_board_failure_with_its_log_summary_and_en
     so the hub grants it no quantum: stopped (SIGSTOP) it hangs unseen, and the first thing it is
     asked for is its report at the end. That must be the match's failure, as a hang in a grant is:
     exit 3, fault.log, summary.json's error, and a capture whose end record says so."""
-    proc = _start_match(tmp_path, "--duration", "15", "--watchdog", "1")
-    try:
-        mech = _wait_for_boards(proc)["mech"]
-        time.sleep(2.5)  # past the mechanism board's start-up: from then on it waits for a command
-        os.kill(mech, signal.SIGSTOP)
-        _, stderr = proc.communicate(timeout=60)
-    finally:
-        proc.kill()
-        proc.wait()
-    assert proc.returncode == 3, stderr
+    # 2.5 s: past the mechanism board's start-up; from then on it waits for a command
+    code, stderr = _signal_a_board(tmp_path, "mech", signal.SIGSTOP, 2.5, 60, "--duration", "15", "--watchdog", "1")
+    assert code == 3, stderr
     line = stderr.strip().splitlines()[-1]
     assert re.search(r"board mech failed at \d+\.\d+ s: no answer for 1 s of wall time", line), line
     assert "Traceback" not in stderr
