@@ -464,7 +464,11 @@ def test_ctrl_c_stops_a_campaign_in_one_line_and_every_run_keeps_its_folder(tmp_
         assert summary["stopped"]["signal"] == signame and (run / "capture.rbcap").exists()
     later = [out / "gyro-drift" / "runs" / "still" / f"{i:02d}" for i in (3, 4)]
     if not ignore_sigint:  # the runs not begun never start
-        assert not any(p.exists() for p in later)
+        for p in later:
+            if p.exists():
+                # the pool's workers take the runs in an order of their own: one may have run a later
+                # run to its end before it took run 1 or 2; but none began after the signal
+                assert "stopped" not in json.loads((p / "summary.json").read_text()), p
     if ignore_sigint:  # the report is written; its runs failed, as a board's failure would (exit 3)
         assert proc.returncode == 3 and "robocon: 2 runs failed, first still run 1: stopped by SIGINT" in err
         report = json.loads((out / "gyro-drift.json").read_text())
