@@ -173,7 +173,12 @@ class Rs485Link(Link):
         back, and the DE timeline do not count: with neither of the two, and nothing fed (the
         last flush pruned, or took the idle bus's return), a flush resolves nothing, decodes
         nothing and skips its prune."""
-        return self._next < len(self._chars) or any(rx.slow for rx in self._receivers)
+        if self._next < len(self._chars):
+            return True
+        for rx in self._receivers:  # no generator: this runs after every flush of a busy bus
+            if rx.slow:
+                return True
+        return False
 
     def _mask_index(self, t: int) -> int:
         return bisect_right(self._de_t, t) - 1

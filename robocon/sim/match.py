@@ -585,14 +585,7 @@ def run_match(cfg: MatchConfig, progress=None, notice=None, pty_path=None) -> di
         if stopped is not None and not stopped.clean:
             reports = {}
         else:
-            try:
-                reports = _reports(match, fault)
-            except BoardFault as exc:
-                # a board the hub had not granted a quantum for a while (nothing to do) hung or
-                # died, and its report was the first thing it was asked for: the failure of the
-                # match, at the time it was noticed, as if met in a grant
-                fault = exc
-                reports = _reports(match, fault)
+            reports, fault = _reports(match, fault)
         end = _end_record(match.hub, fault, stopped)
         if fault is None:
             report = reports.get(worldlog.ESTIMATOR_BOARD, {})
@@ -721,21 +714,24 @@ def _options(faults) -> dict:
             if f.name != "spec" and getattr(faults, f.name) != f.default}
 
 
-def _reports(match: Match, fault: BoardFault | None) -> dict:
-    """Each board's report(); after a failure, the surviving boards' that can answer.
+def _reports(match: Match, fault: BoardFault | None) -> tuple[dict, BoardFault | None]:
+    """Each board's report() but the failed board's, and the match's failure.
 
+    A board that cannot report is left out (the summary lists the ones that did). With no
+    failure before, the first such board's is the match's: a board the hub had granted no
+    quantum for a while (nothing to do) hung or died unseen, and its report was the first
+    thing it was asked for; it failed at the time that was noticed, as if met in a grant.
     A board in its own process may still owe the hub its answer to the failed
     quantum: RemoteNode.report reads and drops that answer first (sim/nodes.py)."""
-    if fault is None:
-        return {node.name: node.report() for node in match.boards}
     reports = {}
     for node in match.boards:
-        if node.name != fault.board:
-            try:
-                reports[node.name] = node.report()
-            except BoardFault:
-                pass  # this board cannot report either: the summary lists the ones that did
-    return reports
+        if fault is not None and node.name == fault.board:
+            continue
+        try:
+            reports[node.name] = node.report()
+        except BoardFault as exc:
+            fault = fault or exc
+    return reports, fault
 
 
 def _draw(out: Path, capture_path: Path, video: bool, made: dict) -> None:
