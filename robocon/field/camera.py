@@ -45,7 +45,7 @@ SECTION = Section("world.camera", {
     "colour_gain": ([0.92, 1.0, 1.10], "", "assumed: B, G, R colour cast of an ordinary webcam (3.6.2)"),
     "exposure_target": (128.0, "grey levels", "assumed: the webcam's auto exposure sets its gain so that the frame's mean "
                                               "luminance (before the hall's lighting swing and flicker, which it is too "
-                                              "slow to follow) is mid-grey; 0 = a fixed gain of 1", Above(0.0)),
+                                              "slow to follow) is mid-grey; 0 = a fixed gain of 1", at_least(0.0)),
     "light_amp": (0.10, "", "assumed: slow brightness swing of the hall lighting, a fraction", at_least(0.0)),
     "light_period_s": (7.0, "s", "assumed: period of that swing", Above(0.0)),
     "flicker": (0.03, "", "assumed: frame-to-frame brightness jitter, a fraction", at_least(0.0)),

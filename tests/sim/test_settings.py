@@ -121,6 +121,9 @@ def test_every_number_setting_has_a_bound_or_choices_unless_it_has_a_sign(tmp_pa
                  if isinstance(st.default, (int, float)) and not isinstance(st.default, bool)
                  and st.bound is None and not st.choices}
     assert unbounded == SIGNED
+    # where 0 is a value with a meaning of its own, the bound takes it
+    for name in ("world.camera.exposure_target", "world.camera.fps", "main.route_speed_mm_s", "main.line_ti_s"):
+        assert table[name].check(0.0, name) == 0.0
 
 
 def test_robocon_settings_lists_defaults_units_and_sources():
