@@ -4,7 +4,10 @@ Each run is timed by ``/usr/bin/time -v`` (wall, user + sys of the process and t
 processes it waited for, peak memory of the largest); the runs alternate so that a noisy
 machine's load falls on both alike, and the figures to quote are the medians and the
 median of the pair-by-pair ratios (B / A). Each tree runs with its own ``robocon`` on
-``PYTHONPATH`` and the same interpreter; nothing is written outside ``--work``.
+``PYTHONPATH`` and the same interpreter; nothing is written outside ``--work`` and the trees'
+byte-code caches. Each side runs once first, uncounted: it writes those caches (as an installed
+package has them; ``PYTHONDONTWRITEBYTECODE``, which some shells set, is dropped, since without the
+caches every run compiles its tree again, and the larger tree pays more) and warms the disk cache.
 
     .venv/bin/python scripts/bench_ab.py --a /tmp/skeleton --b . --pairs 3 -- \\
         match --duration 201 --no-progress
@@ -47,6 +50,7 @@ def _seconds(clock: str) -> float:
 
 def run_once(tree: Path, command: list, out: Path) -> dict:
     env = {**os.environ, "PYTHONPATH": str(tree)}
+    env.pop("PYTHONDONTWRITEBYTECODE", None)
     args = [TIME, "-v", sys.executable, "-m", "robocon.cli", *command, "--out", str(out)]
     done = subprocess.run(args, cwd=tree, env=env, capture_output=True, text=True)
     if done.returncode != 0:
@@ -75,6 +79,8 @@ def main() -> int:
     command = args.command[1:] if args.command[:1] == ["--"] else args.command
     work = args.work or Path(tempfile.mkdtemp(prefix="bench_ab_"))
     runs = {"A": [], "B": []}
+    for side, tree, extra in (("A", args.a, args.a_args), ("B", args.b, args.b_args)):
+        run_once(tree.resolve(), command + shlex.split(extra), work / f"{side}-warm-up")
     for i in range(args.pairs):
         for side, tree, extra in (("A", args.a, args.a_args), ("B", args.b, args.b_args)):
             r = run_once(tree.resolve(), command + shlex.split(extra), work / f"{side}{i}")

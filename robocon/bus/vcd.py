@@ -38,8 +38,6 @@ edges of records whose bits overlap the next record's start.
 import re
 from heapq import heappop, heappush
 
-from vcd import VCDWriter
-
 from robocon.bus.capture import CaptureReader, wiring_links
 from robocon.bus.decode import line_activity
 from robocon.bus.records import CFG, PWM, RS485, SPI, UART, WIRE
@@ -123,6 +121,8 @@ def export_vcd(capture_path, out_path) -> dict[str, int]:
     end = CaptureReader(capture_path).read_end()
     end_t = end.get("t_ns") if isinstance(end, dict) else None
     end_t = max(signals.last_t, end_t) if isinstance(end_t, int) and not isinstance(end_t, bool) else signals.last_t
+    from vcd import VCDWriter  # here: pyvcd's import (10 ms) is not every match's, which needs only VCD_NAME
+
     with open(out_path, "w", encoding="ascii") as f:
         comment = (
             f"robocon capture export: VCD time = capture time + {LEAD_NS} ns; "

@@ -8,6 +8,7 @@ wiring once, into a table of small converters, so the per-output work is one dic
 lookup and one tuple.
 """
 
+import threading
 
 from robocon.bus.records import CFG, LOAD, PWM, RADIO, RS485, SENSOR, SPI, UART, WIRE, Record
 from robocon.bus.spi import SpiMasterEndpoint, master_injector
@@ -40,7 +41,8 @@ class BoardHost:
         self._faults, self._seed = faults, seed
         self._setup(name, chip_class(spec["chip"])(name), wiring, spec.get("devices", []))
         if hasattr(self.chip, "webcam"):
-            self.chip.webcam.render = CameraModel(world_config, seed)
+            self.chip.webcam.render = camera = CameraModel(world_config, seed)
+            camera.prepare()
         self._wire_sensors(spec.get("sensors", {}))
         self.firmware = load_object(spec["firmware"])(self.chip, rom)
         self.mcu.start(self.firmware.main())
@@ -277,19 +279,52 @@ class BoardHost:
 
 class CameraModel:
     """The world's camera for a board's webcam: ``(t_ns, scene) -> BGR frame``. A World of the
-    run's configuration and seed, built at the first frame, never stepped, is posed at each
-    frame's scene (World.scene / render_scene), so the frame is the one the world's own
-    camera would give; a frame the program never takes is never drawn."""
+    run's configuration and seed, never stepped, is posed at each frame's scene (World.scene /
+    render_scene), so the frame is the one the world's own camera would give.
+
+    That World and its camera (the floor texture, the noise frames: about 0.1 s) are built by
+    ``prepare()`` on a thread of their own, while the board runs its first quanta, and the first
+    frame waits for them: in a match that build stalled every board's lockstep at the vision
+    laptop's first frame (docs/PERFORMANCE.md, "Session 16"). The build is a function of the
+    configuration and the seed alone, so the frames are the same whenever it runs; most of it is
+    numpy and OpenCV, which let the board's own thread run meanwhile. Without ``prepare()`` the
+    first frame builds them."""
 
     def __init__(self, config: dict | None, seed: int):
         self._config, self._seed = config or {}, seed
         self._world = None
+        self._build = None  # the thread building the World, while it runs
+        self._failed: BaseException | None = None
+
+    def prepare(self) -> None:
+        """Start building the World and its camera on a thread (once; a daemon, so that a process
+        ending never waits for a build no frame asked for)."""
+        if self._world is not None or self._build is not None:
+            return
+        from robocon.field.world import World  # imported here, not on the thread (the import lock)
+
+        def build():
+            try:
+                world = World(self._config, seed=self._seed)
+                world.camera  # noqa: B018 -- the camera's build is the costly part
+                self._world = world
+            except BaseException as exc:  # raised at the frame that needs it, as an unprepared build's
+                self._failed = exc
+
+        self._build = threading.Thread(target=build, name="camera-build", daemon=True)
+        self._build.start()
 
     def __call__(self, t_ns: int, scene):
         if self._world is None:
-            from robocon.field.world import World
+            if self._build is not None:
+                self._build.join()
+                self._build = None
+                if self._failed is not None:
+                    raise self._failed
+            else:
+                from robocon.field.world import World
 
-            self._world = World(self._config, seed=self._seed)
+                self._world = World(self._config, seed=self._seed)
         return self._world.render_scene(t_ns, scene)
 
 

@@ -172,13 +172,16 @@ def whole_match_s(cfg: MatchConfig) -> float:
     return length
 
 
-def firmware_modules(spec: str) -> dict[str, Path]:
+def firmware_modules(spec: str, memo: dict | None = None) -> dict[str, Path]:
     """The modules a firmware is made of, name -> source file, in name order: its own
     module and every module it imports from robocon (or from its own top-level
     package), transitively, with the packages they sit in (their ``__init__`` runs
     first). Read from the import statements in the sources, wherever they stand, not
     from what happens to be imported: the answer does not depend on import order, and
-    the world (robocon.field) is in it only if the firmware imports it."""
+    the world (robocon.field) is in it only if the firmware imports it. ``memo`` (a dict
+    shared by the calls of one moment, ``firmware_fingerprints``) keeps what the files on
+    disk said, so that boards sharing modules read each once."""
+    memo = {} if memo is None else memo
     first = spec.partition(":")[0]
     module = importlib.import_module(first)
     roots = {"robocon": Path(importlib.import_module("robocon").__file__).parent}
@@ -189,8 +192,8 @@ def firmware_modules(spec: str) -> dict[str, Path]:
     todo = [first]
     while todo:
         name = todo.pop()
-        for other in _imported(name, found[name]):
-            if other not in found and (source := _module_source(other, roots)) is not None:
+        for other in _imported(name, found[name], memo):
+            if other not in found and (source := _module_source(other, roots, memo)) is not None:
                 found[other] = source
                 todo.append(other)
     return dict(sorted(found.items()))
@@ -205,19 +208,39 @@ _IMPORT_LINE = re.compile(
     rb"^[ \t]*(?:from[ \t]+[\w.]+[ \t]+import[ \t]*\([^)]*\)|(?:from[ \t]+[\w.]+[ \t]+)?import[ \t][^\n;#]*)",
     re.M,
 )
+_IMPORT_WORD = re.compile(rb"import")
 
 
-def _imported(name: str, path: Path) -> tuple:
+def _import_lines(data: bytes) -> list:
+    """``_IMPORT_LINE.findall(data)``, found faster: a multi-line ``^`` is tried at every byte,
+    so the pattern is tried only at the start of each line with the word ``import`` in it
+    (every statement it matches has the word on its first line)."""
+    found, end, tried = [], 0, -1
+    for word in _IMPORT_WORD.finditer(data):
+        start = data.rfind(b"\n", 0, word.start()) + 1
+        if start < end or start == tried:
+            continue  # inside the statement found last, or a line already tried
+        tried = start
+        hit = _IMPORT_LINE.match(data, start)
+        if hit is not None:
+            found.append(hit.group())
+            end = hit.end()
+    return found
+
+
+def _imported(name: str, path: Path, memo: dict) -> tuple:
     """What module ``name`` (source ``path``) imports, as absolute names: its package, each
     module named by an import statement anywhere in it, and each ``module.name`` of a
     from-import (the name may be a submodule)."""
-    data = path.read_bytes()
+    data = memo.get(path)
+    if data is None:
+        data = memo[path] = path.read_bytes()
     cached = _IMPORTED.get((name, path))
     if cached is not None and cached[0] == data:
         return cached[1]
     package = name if path.name == "__init__.py" else name.rpartition(".")[0]
     wanted = [name.rpartition(".")[0]] if "." in name else []
-    for line in _IMPORT_LINE.findall(data):
+    for line in _import_lines(data):
         try:
             body = ast.parse(line.strip()).body
         except SyntaxError:  # prose in a docstring
@@ -235,9 +258,16 @@ def _imported(name: str, path: Path) -> tuple:
     return tuple(wanted)
 
 
-def _module_source(name: str, roots: dict) -> Path | None:
+def _module_source(name: str, roots: dict, memo: dict) -> Path | None:
     """The source file of module ``name`` under one of ``roots`` (top-level package -> folder);
     None for a module elsewhere, or a name that is no module (a function imported from one)."""
+    key = ("source", name, roots.get(name.partition(".")[0]))  # a root one firmware follows, another may not
+    if key not in memo:
+        memo[key] = _find_source(name, roots)
+    return memo[key]
+
+
+def _find_source(name: str, roots: dict) -> Path | None:
     top, _, rest = name.partition(".")
     if top not in roots:
         return None
@@ -246,10 +276,16 @@ def _module_source(name: str, roots: dict) -> Path | None:
     return source if source.is_file() else None
 
 
-def firmware_fingerprint(spec: str) -> str:
+def firmware_fingerprints(specs: dict[str, str]) -> dict[str, str]:
+    """``firmware_fingerprint`` of each board's firmware spec (board -> spec), each shared module read once."""
+    memo: dict = {}
+    return {board: firmware_fingerprint(spec, memo) for board, spec in specs.items()}
+
+
+def firmware_fingerprint(spec: str, memo: dict | None = None) -> str:
     """sha256 over the names and sources of the modules the firmware is made of (``firmware_modules``)."""
     digest = hashlib.sha256()
-    for name, path in firmware_modules(spec).items():
+    for name, path in firmware_modules(spec, memo).items():
         data = _IMPORTED[(name, path)][0]  # as firmware_modules just read it
         digest.update(f"{name}\0{len(data)}\0".encode())
         digest.update(data)
@@ -336,7 +372,7 @@ class Match:
             "seed": cfg.seed,
             "config": cfg.simulated(),
             "wiring": self.wiring,
-            "firmware": {b: firmware_fingerprint(s["firmware"]) for b, s in self.wiring["boards"].items()},
+            "firmware": firmware_fingerprints({b: s["firmware"] for b, s in self.wiring["boards"].items()}),
             "quantum_ns": self.quantum,
             "links": [l["name"] for l in self.wiring["links"]] + ["world"],
             "nodes": wiring_mod.node_names(self.wiring) + ["world"],

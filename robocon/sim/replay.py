@@ -28,7 +28,7 @@ from robocon.bus.show import fmt_seconds
 from robocon.sim import rom as rom_mod
 from robocon.sim import wiring as wiring_mod
 from robocon.sim.host import BoardHost
-from robocon.sim.match import ConfigError, Match, MatchConfig, firmware_fingerprint
+from robocon.sim.match import ConfigError, Match, MatchConfig, firmware_fingerprints
 from robocon.sim.nodes import FIRMWARE, BoardFault
 from robocon.sim.playback import Feed, NullSink, PlaybackNode, PlaybackWorld, solo_hub
 from robocon.sim.settings import INTRODUCED
@@ -245,7 +245,8 @@ def _firmware_changed(header: dict, boards) -> tuple:
     """The boards whose firmware today has another fingerprint than the recorded one."""
     recorded = header.get("firmware", {})
     specs = header["wiring"]["boards"]
-    return tuple(b for b in boards if recorded.get(b) != firmware_fingerprint(specs[b]["firmware"]))
+    today = firmware_fingerprints({b: specs[b]["firmware"] for b in boards})
+    return tuple(b for b in boards if recorded.get(b) != today[b])
 
 
 def _plan(end: dict | None, run_ns: int, quantum: int, board: str | None):

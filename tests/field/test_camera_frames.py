@@ -2,6 +2,7 @@
 where a program takes it, and the same pixels as the world's own camera."""
 
 import numpy as np
+import pytest
 
 from robocon.field.world import World
 from robocon.units import MS, S
@@ -51,3 +52,23 @@ def test_a_block_in_the_jaw_or_in_the_hopper_is_drawn_where_the_world_has_it():
         (world._hopper.add if stowed else world._hopper.discard)("white_own_2")
         out.append(world.render_camera(t))
     assert not np.array_equal(jaw[0], hopper[0])  # the jaw's block is in view, the hopper's is not
+
+
+def test_the_laptops_camera_built_ahead_on_a_thread_draws_the_frames_built_at_the_first_one():
+    # sim/host.py CameraModel: prepare() builds the World and its camera while the board runs;
+    # the frames must be those of the build at the first frame, and a build that fails must fail
+    # that frame, as the unprepared build does
+    from robocon.sim.host import CameraModel
+
+    world = World({}, seed=5)
+    world.set_motor_command("left", 0, 500.0)
+    world.step_to(1 * S)
+    scene = world.scene()
+    ahead, at_frame = CameraModel({}, 5), CameraModel({}, 5)
+    ahead.prepare()
+    for t in (1 * S, 1 * S + 33 * MS):
+        assert np.array_equal(ahead(t, scene), at_frame(t, scene))
+    broken = CameraModel({"camera": {"hfov": 60.0}}, 5)
+    broken.prepare()
+    with pytest.raises(KeyError, match="camera.hfov"):
+        broken(1 * S, scene)

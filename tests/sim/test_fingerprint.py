@@ -7,8 +7,11 @@ with nothing else: not with a sibling firmware of its package, not with the worl
 
 import textwrap
 
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
 from robocon.sim import wiring as wiring_mod
-from robocon.sim.match import firmware_fingerprint, firmware_modules
+from robocon.sim.match import _IMPORT_LINE, _import_lines, firmware_fingerprint, firmware_fingerprints, firmware_modules
 
 NAV, GYRO = "robocon.mcu_nav.nav:NavFirmware", "robocon.mcu_nav.gyro:GyroFirmware"
 
@@ -82,3 +85,20 @@ def test_editing_a_module_changes_exactly_the_fingerprints_of_the_firmwares_that
     assert changed("util/maths.py", "def twice(x):\n    return x + x\n") == ["A"]
     assert changed("b.py", (tmp_path / "fp_fixture_pkg" / "b.py").read_text() + "# edited\n") == ["B"]
     assert changed("__init__.py", "# the package runs before any of its modules\n") == ["A", "B", "C"]
+    # all boards at once (as a match's header takes them, each shared module read once): the same
+    together = firmware_fingerprints({"nav": NAV, **{s: s for s in specs}, "gyro": GYRO})
+    assert together == {"nav": firmware_fingerprint(NAV), **dict(zip(specs, before)), "gyro": firmware_fingerprint(GYRO)}
+
+
+_PIECES = ["import os", "import a.b as c", "from x import y", "from .p import (\n    q,\n    r)\n", "from . import z",
+           "    import deep", "if x: import no", "x = 1  # import not", '"""\nimport in a docstring\n"""',
+           "from m import (a, b)", "from p import (a,\nimport b)", "important = 2", "imports", "from  m  import\tn", "import\tt; u = 1", "\n", "\t"]
+
+
+@settings(max_examples=300, deadline=None)
+@given(st.lists(st.sampled_from(_PIECES), max_size=12), st.lists(st.sampled_from(["\n", " ", "", "\t", "("]), max_size=12))
+def test_the_fast_import_scan_finds_what_the_pattern_finds_everywhere(pieces, seps):
+    # _import_lines tries the pattern only at lines that have the word; the pattern's own findall
+    # (tried at every byte) is the definition it must equal, whatever the lines around
+    text = "".join(p + (seps[i] if i < len(seps) else "\n") for i, p in enumerate(pieces)).encode()
+    assert _import_lines(text) == _IMPORT_LINE.findall(text)
