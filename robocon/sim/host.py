@@ -297,8 +297,9 @@ class CameraModel:
         self._failed: BaseException | None = None
 
     def prepare(self) -> None:
-        """Start building the World and its camera on a thread (once; a daemon, so that a process
-        ending never waits for a build no frame asked for)."""
+        """Start building the World and its camera on a thread (once). Not a daemon: a process that
+        ends while it runs waits the build out at its exit, since OpenCV aborts a process that exits
+        in the middle of its work (a match shorter than the build, in process)."""
         if self._world is not None or self._build is not None:
             return
         from robocon.field.world import World  # imported here, not on the thread (the import lock)
@@ -311,7 +312,7 @@ class CameraModel:
             except BaseException as exc:  # raised at the frame that needs it, as an unprepared build's
                 self._failed = exc
 
-        self._build = threading.Thread(target=build, name="camera-build", daemon=True)
+        self._build = threading.Thread(target=build, name="camera-build")
         self._build.start()
 
     def __call__(self, t_ns: int, scene):
