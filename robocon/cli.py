@@ -618,7 +618,7 @@ def _cmd_plan(args) -> int:
 
 
 def _add_reproduce(sub):
-    from robocon.reproduce.runner import DEFAULT_OUT
+    from robocon.reproduce import DEFAULT_OUT
 
     p = _command(sub, "reproduce", "run a thesis experiment again and set its table beside ours",
                  "Reproduce one of the thesis's measured tables: run its scenario (start pose, route, "

@@ -12,3 +12,7 @@
 docs/FIDELITY.md ("Reproducing the thesis's tables") says what each experiment does and how
 to read it.
 """
+
+#: where ``robocon reproduce`` writes by default (here, so that the CLI's parser names it without
+#: importing the runner and its experiments, 30 ms at every command's start)
+DEFAULT_OUT = "out/reproduce"

@@ -31,10 +31,10 @@ from pathlib import Path
 
 import numpy as np
 
+from robocon.reproduce import DEFAULT_OUT
 from robocon.reproduce import experiments as exps
 from robocon.reproduce import metrics, report
 
-DEFAULT_OUT = "out/reproduce"
 RUNS_DIR = "runs"
 
 
