@@ -286,9 +286,10 @@ class CameraModel:
     ``prepare()`` on a thread of their own, while the board runs its first quanta, and the first
     frame waits for them: in a match that build stalled every board's lockstep at the vision
     laptop's first frame (docs/PERFORMANCE.md, "Session 16"). The build is a function of the
-    configuration and the seed alone, so the frames are the same whenever it runs; most of it is
-    numpy and OpenCV, which let the board's own thread run meanwhile. Without ``prepare()`` the
-    first frame builds them."""
+    configuration and the seed alone, so the frames are the same whenever it runs; much of it is
+    numpy and OpenCV, which release the interpreter's lock while they work. A run whose webcam
+    takes no frames (``world.camera.fps`` 0, as the campaigns' trials have it) builds nothing.
+    Without ``prepare()`` the first frame builds them."""
 
     def __init__(self, config: dict | None, seed: int):
         self._config, self._seed = config or {}, seed
@@ -297,12 +298,20 @@ class CameraModel:
         self._failed: BaseException | None = None
 
     def prepare(self) -> None:
-        """Start building the World and its camera on a thread (once). Not a daemon: a process that
-        ends while it runs waits the build out at its exit, since OpenCV aborts a process that exits
-        in the middle of its work (a match shorter than the build, in process)."""
+        """Start building the World and its camera on a thread (once, and only if frames will come).
+        Not a daemon: a process that ends while it runs waits the build out at its exit (about
+        0.1 s with the default camera), since OpenCV aborts a process that exits in the middle of
+        its work (a host built and dropped at once, a match shorter than the build, in process)."""
         if self._world is not None or self._build is not None:
             return
+        from robocon.field.config import WORLD_DEFAULTS, merge
         from robocon.field.world import World  # imported here, not on the thread (the import lock)
+
+        try:
+            if merge(WORLD_DEFAULTS, self._config)["camera"]["fps"] <= 0:
+                return  # no frame will come
+        except (KeyError, TypeError):
+            pass  # a configuration the World refuses: the build below raises it at the first frame
 
         def build():
             try:

@@ -9,7 +9,7 @@ while the other core idles: the hub's writes took 190-290 us each (docs/PERFORMA
 
 ``auto`` (the default of ``robocon match --affinity``): the hub reads each board process's
 cpu time (``/proc/PID/stat``) at ``WINDOW_NS[0]`` and ``WINDOW_NS[1]`` of virtual time (after
-the start-up: the vision laptop builds its view of the field at its first frame), gives
+the start-up: the vision laptop's view of the field is built over the first quanta), gives
 each of the busiest boards over that window a core of its own, one fewer than the cores, and
 pins the hub and every other board to the remaining core; the hub then grants the
 boards with a core of their own first. It was measured on two cores (``MEASURED_CORES``):

@@ -1,6 +1,8 @@
 """The webcam's frames in a match (field/world.py): a scene at world.camera.fps, drawn only
 where a program takes it, and the same pixels as the world's own camera."""
 
+import threading
+
 import numpy as np
 import pytest
 
@@ -72,3 +74,12 @@ def test_the_laptops_camera_built_ahead_on_a_thread_draws_the_frames_built_at_th
     broken.prepare()
     with pytest.raises(KeyError, match="camera.hfov"):
         broken(1 * S, scene)
+    # a webcam that takes no frames (the campaigns' trials) builds nothing: no thread, no World
+    def builds():
+        return {t for t in threading.enumerate() if t.name == "camera-build"}  # another test's may still run
+
+    before = builds()
+    CameraModel({"camera": {"fps": 0.0}}, 5).prepare()
+    assert builds() <= before
+    CameraModel({}, 5).prepare()  # and the check sees a build that starts
+    assert builds() - before
