@@ -189,7 +189,8 @@ def _cmd_match(args) -> int:
         how += ", ended at the take world.referee.end_after_takes asks for"
     print(
         f"match done: {summary['duration_s']:g} s virtual in {summary['wall_s']:g} s wall "
-        f"({summary['realtime_factor']}x real time{how}); final pose true {pose}, estimated {est}; "
+        f"({summary['startup_s']:g} s of it starting; running {summary['realtime_factor']}x real time{how}); "
+        f"final pose true {pose}, estimated {est}; "
         f"score own {score['own']} : {score['rival']} rival; wrote {files}"
     )
     return EXIT_OK
@@ -595,6 +596,10 @@ def _cmd_plan(args) -> int:
           f"{len(planner.turnPoints)}; about {planner.cycles} cycles ({ms:.1f} ms on the LPC2138)")
     if ok:
         print("path: " + " -> ".join(f"({x:.0f}, {y:.0f})" for x, y in planner.path))
+        end = planner.path[-1]
+        if tuple(end) != tuple(goal):  # the goal's cell is blocked: the nearest free one's centre (PLANNING.md)
+            print(f"  note: --to {goal[0]:g},{goal[1]:g} is in a blocked cell; the path ends at the nearest "
+                  f"free cell's centre ({end[0]:.0f}, {end[1]:.0f})")
         for seg in route:
             if seg["kind"] == "line":
                 print(f"  line ({seg['start'][0]:.0f}, {seg['start'][1]:.0f}) -> ({seg['end'][0]:.0f}, "
@@ -726,6 +731,7 @@ def _add_vision(sub):
 
 
 def _cmd_vision(args) -> int:
+    from robocon.sim.match import file_in_the_way
     from robocon.sim.vision_view import ViewError, view
 
     pose = _xy_list(args.pose, "--pose", 3)
@@ -734,6 +740,8 @@ def _cmd_vision(args) -> int:
         raise BadInput(f"--time-s must be a time in [0, {MAX_VISION_TIME_S:g}] s, got {args.time_s:g}")
     if args.seed < 0:
         raise BadInput(f"--seed must be >= 0, got {args.seed}")
+    if (in_the_way := file_in_the_way(Path(args.out))) is not None:
+        raise BadInput(f"--out: {in_the_way} is a file, not a folder")
     try:
         result = view(pose, blocks, args.seed, Path(args.out), args.time_s)
     except ViewError as exc:
@@ -820,6 +828,15 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv=None) -> int:
+    try:
+        return _main(argv)
+    except KeyboardInterrupt:  # a Ctrl-C while the command starts (its imports: half a second), before
+        # _main's own handler can take it: the same one line and status as one a moment later
+        print("robocon: interrupted by SIGINT", file=sys.stderr)
+        return 128 + signal.SIGINT
+
+
+def _main(argv) -> int:
     from robocon.bus.capture import CaptureError
     from robocon.field.errors import FieldError
     from robocon.sim.match import ConfigError

@@ -67,3 +67,17 @@ def test_a_missing_command_names_the_choices_not_an_internal_name(capsys, argv):
 
 def test_the_readme_shows_robocon_field():
     assert re.search(r"^robocon field --png \S+", (ROOT / "README.md").read_text(), re.M)
+
+
+def test_a_ctrl_c_while_the_command_starts_is_one_line_and_130(monkeypatch, capsys):
+    # the imports and the parser take about half a second before a command's own handler is in
+    # place: a Ctrl-C there must still be one line and 128 + SIGINT (README's exit statuses), as
+    # a new user's run met it as a traceback
+    import robocon.cli as cli
+
+    def interrupted():
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(cli, "build_parser", interrupted)
+    assert cli.main(["match", "--duration", "1"]) == 130
+    assert capsys.readouterr().err == "robocon: interrupted by SIGINT\n"

@@ -342,8 +342,12 @@ class Match:
             self.settings = rom_mod.run_settings(self.wiring, self.scenario, cfg.settings)
         except (SettingError, rom_mod.ScenarioError) as exc:
             raise ConfigError(str(exc)) from None
+        from robocon.field.operator import RetryError  # as _world imports the world: when a match is built
+
         try:
             self.world = _world(self.settings.world, cfg.seed)
+        except RetryError as exc:  # world.operator.retries, as --retry gives them
+            raise ConfigError(f"--retry: {exc}") from None
         except (KeyError, TypeError, ValueError) as exc:  # a value the world model refuses
             raise ConfigError(f"--set: {exc.args[0]}") from None
         self.quantum = cfg.quantum_us * US
@@ -488,6 +492,14 @@ def run_files() -> tuple[str, ...]:
     return (*_match_files(video=True), VCD_NAME, PCAPNG_NAME)
 
 
+def file_in_the_way(folder: Path) -> Path | None:
+    """The file that stands where ``folder``, or a folder above it, would be made; None if none does."""
+    for path in (folder, *folder.parents):
+        if path.exists():
+            return None if path.is_dir() else path
+    return None
+
+
 def _fresh_out(out: Path, notice, video: bool) -> None:
     """Make the output folder and remove the previous run's files from it, so that a
     folder never mixes two runs (a summary beside another run's capture); ``notice``
@@ -497,6 +509,9 @@ def _fresh_out(out: Path, notice, video: bool) -> None:
         path = out / name
         if path.is_dir() and not path.is_symlink():
             raise OutputError(f"--out: {path} is a folder, where the match writes its {name}")
+    in_the_way = file_in_the_way(out)
+    if in_the_way is not None:
+        raise OutputError(f"--out: {in_the_way} is a file, not a folder")
     removed = []
     with _writing(out):
         out.mkdir(parents=True, exist_ok=True)

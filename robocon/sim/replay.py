@@ -19,6 +19,7 @@ cause. A capture with no end record (cut
 short, or of format 1) is compared as far as it goes.
 """
 
+import re
 from dataclasses import dataclass
 
 from robocon.bus.capture import CaptureReader
@@ -306,11 +307,22 @@ def _compare_run(run, t_stop: int, comparer: _Comparer, failure: dict | None) ->
         comparer.divergence = FailureDivergence(failure["fault_t_ns"], failure, None)
 
 
+def _rebuilt(path, cfg: MatchConfig, **kwargs) -> Match:
+    """The recorded match built again; what it cannot be built from today (the recorded scenario
+    file gone, a setting this robocon refuses) is said as the recording's, not as an option the
+    user of ``replay`` never gave."""
+    try:
+        return Match(cfg, None, **kwargs)
+    except ConfigError as exc:
+        said = re.sub(r"^(--[\w-]+): ", r"its \1 ", str(exc))  # "--scenario: X does not exist"
+        raise ReplayError(f"{path}: cannot rebuild the recorded match: {said}") from None
+
+
 def _replay_match(reader, header: dict, mode: str, end: dict | None) -> ReplayResult:
     cfg = _config(header, mode)
     t_stop, failure, prefix = _plan(end, cfg.run_ns, cfg.quantum_us * US, None)
     comparer = _Comparer(reader, prefix=prefix)
-    match = Match(cfg, None, sink=comparer, playback=_attached_playback(reader.path, header))
+    match = _rebuilt(reader.path, cfg, sink=comparer, playback=_attached_playback(reader.path, header))
 
     def run(t: int) -> None:  # a board may fail while it is built: that is part of the comparison
         match.start()
@@ -345,7 +357,7 @@ def _replay_board(reader, header: dict, board: str, end: dict | None) -> ReplayR
     wiring = header["wiring"]  # checked by check_recorded
     t_stop, failure, prefix = _plan(end, cfg.run_ns, cfg.quantum_us * US, board)
     faults = parse_fault_specs(cfg.faults)
-    match = Match(cfg, None, sink=NullSink())  # builds the board's ROM as the match did
+    match = _rebuilt(reader.path, cfg, sink=NullSink())  # builds the board's ROM as the match did
     host = BoardHost(board, wiring, cfg.seed, match.rom[board], faults=faults, world_config=match.settings.world)
     comparer = _Comparer(CaptureReader(reader.path), _is_output_of(board), prefix=prefix)
     peers: dict = {}

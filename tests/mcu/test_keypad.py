@@ -83,6 +83,21 @@ def test_a_retry_s_timeline_stop_carry_nine_keys_then_the_start():
     assert [(t, v) for t, what, v in ev if what == "start"] == [(t0 + round(7.9 * S), 0), (t0 + round(8.15 * S), 1)]
     with pytest.raises(RetryError, match="still being typed"):
         timeline({**cfg, "retries": ["10:2508,0370,2", "15:2508,0000,0"]}, start, 0.25, FIELD)
+    # the contest's length after its start (world.referee.duration_s): a retry then is none
+    assert timeline({**cfg, "retries": ["179.9:2508,0370,2"]}, start, 0.25, FIELD, 180.0)
+    with pytest.raises(RetryError, match="the contest is over 180 s after its start"):
+        timeline({**cfg, "retries": ["10:2508,0370,2", "180:2508,0370,2"]}, start, 0.25, FIELD, 180.0)
+
+
+def test_a_retry_after_the_contest_is_one_line_naming_the_option(tmp_path, capsys):
+    # found by a new user's run: 999 s after the start of a 180 s contest was taken silently
+    from robocon.cli import main
+
+    argv = ["match", "--duration", "0.05", "--mode", "inprocess", "--no-progress", "--out", str(tmp_path)]
+    assert main(argv + ["--retry", "999:2508,1300,1"]) == 2
+    assert capsys.readouterr().err == ("robocon: --retry: retry 2508 at 999 s: the contest is over 180 s after its "
+                                       "start (world.referee.duration_s)\n")
+    assert not any(tmp_path.iterdir())  # refused before anything is written
 
 
 def test_the_main_board_takes_an_entry_through_port_1_and_refuses_one_off_the_map():

@@ -269,3 +269,19 @@ def test_free_behind_stops_short_of_the_first_blocked_cell_behind():
     p.initSmallMap(centre(2, 1), centre(3, 1))
     assert p.FreeBehind((625.0, 375.0, 0.0), 1000.0) == 375.0
     assert p.FreeBehind((625.0, 375.0, 0.0), 200.0) == 200.0  # nothing blocked within it
+
+
+def test_robocon_plan_says_when_its_path_ends_short_of_a_goal_in_a_blocked_cell(capsys):
+    # 4000,0 is a central pillar's: the path ends at the nearest free cell (PLANNING.md), and the
+    # command must say so rather than print a path that silently stops elsewhere
+    from robocon.cli import main
+
+    assert main(["plan", "--from", "7500,-4400", "--to", "4000,0"]) == 0
+    out = capsys.readouterr().out
+    path = out.split("path: ")[1].splitlines()[0]
+    end = path.rsplit(" -> ", 1)[1]
+    assert end != "(4000, 0)"
+    assert f"note: --to 4000,0 is in a blocked cell; the path ends at the nearest free cell's centre {end}" in out
+    assert main(["plan", "--from", "7500,-4400", "--to", "4000,-2010"]) == 0
+    out = capsys.readouterr().out
+    assert "(4000, -2010)\n" in out and "note:" not in out

@@ -31,3 +31,16 @@ def test_a_folder_named_like_a_file_the_match_does_not_write_is_not_in_the_way(t
     (out / "bus.vcd").mkdir()  # the export's file, not the match's
     assert cli_main(["match", "--duration", "0.05", "--mode", "inprocess", "--no-progress", "--out", str(out)]) == 0
     assert (out / "match.mp4").is_dir() and (out / "bus.vcd").is_dir() and (out / "trajectory.png").is_file()
+
+
+@pytest.mark.parametrize("command", [["match", "--duration", "0.05", "--mode", "inprocess", "--no-progress"],
+                                     ["vision", "--pose", "1000,-4000,90"]])
+@pytest.mark.parametrize("under", [False, True])
+def test_an_out_folder_that_is_a_file_says_so_in_one_line(tmp_path, capsys, command, under):
+    # a new user's run met "cannot write X: File exists" for an --out that is a file, or sits in one
+    a_file = tmp_path / "notes.txt"
+    a_file.write_text("mine\n")
+    out = a_file / "sub" if under else a_file
+    assert cli_main(command + ["--out", str(out)]) == 2
+    assert capsys.readouterr().err == f"robocon: --out: {a_file} is a file, not a folder\n"
+    assert a_file.read_text() == "mine\n"

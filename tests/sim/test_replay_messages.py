@@ -44,3 +44,22 @@ def test_a_record_that_differs_only_in_its_time_shows_both_times(capture, tmp_pa
     expected, _, got = line.partition(", got ")
     assert recorded in expected.partition("expected ")[2] and replayed in got, line
     assert "\n" not in line
+
+
+@pytest.mark.parametrize("board", [None, "nav"])
+def test_a_recorded_scenario_file_gone_is_said_as_the_recordings_not_as_an_option(tmp_path, board, capsys):
+    # replay has no --scenario: a match's scenario file moved away since must be named as the
+    # recording's, one line, exit 2 (found by a new user's run of the docs)
+    from importlib import resources
+
+    from robocon.cli import main
+
+    scenario = tmp_path / "mine.toml"
+    scenario.write_text((resources.files("robocon.scenarios") / "skeleton.toml").read_text())
+    run_match(MatchConfig(duration_s=0.03, mode="inprocess", out=str(tmp_path / "m"), scenario=str(scenario)))
+    scenario.unlink()
+    args = ["replay", str(tmp_path / "m" / "capture.rbcap")] + (["--board", board] if board else [])
+    assert main(args) == 2
+    err = capsys.readouterr().err.strip()
+    assert err == (f"robocon: {tmp_path / 'm' / 'capture.rbcap'}: cannot rebuild the recorded match: its --scenario "
+                   f"{scenario} does not exist")
