@@ -147,11 +147,17 @@ def _cmd_match(args) -> int:
             raise BadInput("--retry and --set world.operator.retries: give the retries one way")
         if "world.field" not in settings:  # another field's World checks them against that field
             field = load_field()
-            for text in args.retry:
-                try:
+            from robocon.field.operator import check_in_contest
+            from robocon.field.referee import REFEREE_DEFAULTS
+
+            contest = settings.get("world.referee.duration_s", REFEREE_DEFAULTS["duration_s"])
+            try:
+                for text in args.retry:
                     parse_retry(text, field)
-                except RetryError as exc:
-                    raise BadInput(f"--retry: {exc}") from None
+                if isinstance(contest, (int, float)) and not isinstance(contest, bool):  # else --set's own check
+                    check_in_contest(args.retry, field, contest)
+            except RetryError as exc:
+                raise BadInput(f"--retry: {exc}") from None
         settings["world.operator.retries"] = list(args.retry)
     cfg = MatchConfig(
         seed=args.seed,
@@ -731,7 +737,7 @@ def _add_vision(sub):
 
 
 def _cmd_vision(args) -> int:
-    from robocon.sim.match import file_in_the_way
+    from robocon.sim.match import out_folder_problem
     from robocon.sim.vision_view import ViewError, view
 
     pose = _xy_list(args.pose, "--pose", 3)
@@ -740,8 +746,8 @@ def _cmd_vision(args) -> int:
         raise BadInput(f"--time-s must be a time in [0, {MAX_VISION_TIME_S:g}] s, got {args.time_s:g}")
     if args.seed < 0:
         raise BadInput(f"--seed must be >= 0, got {args.seed}")
-    if (in_the_way := file_in_the_way(Path(args.out))) is not None:
-        raise BadInput(f"--out: {in_the_way} is a file, not a folder")
+    if (problem := out_folder_problem(Path(args.out))) is not None:
+        raise BadInput(f"--out: {problem}")
     try:
         result = view(pose, blocks, args.seed, Path(args.out), args.time_s)
     except ViewError as exc:
@@ -830,10 +836,11 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv=None) -> int:
     try:
         return _main(argv)
-    except KeyboardInterrupt:  # a Ctrl-C while the command starts (its imports: half a second), before
-        # _main's own handler can take it: the same one line and status as one a moment later
-        print("robocon: interrupted by SIGINT", file=sys.stderr)
-        return 128 + signal.SIGINT
+    except KeyboardInterrupt as exc:  # a Ctrl-C while the command starts (its imports: half a second),
+        # before _main's own handler can take it: the same one line and status as one a moment later
+        signum = getattr(exc, "signum", signal.SIGINT)
+        print(f"robocon: interrupted by {signal.Signals(signum).name}", file=sys.stderr)
+        return 128 + signum
 
 
 def _main(argv) -> int:

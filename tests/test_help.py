@@ -79,5 +79,21 @@ def test_a_ctrl_c_while_the_command_starts_is_one_line_and_130(monkeypatch, caps
         raise KeyboardInterrupt
 
     monkeypatch.setattr(cli, "build_parser", interrupted)
-    assert cli.main(["match", "--duration", "1"]) == 130
+    try:
+        status = cli.main(["match", "--duration", "1"])
+    except KeyboardInterrupt:  # not caught: fail this test, not the whole session
+        pytest.fail("a Ctrl-C while the command starts escaped main()")
+    assert status == 130
     assert capsys.readouterr().err == "robocon: interrupted by SIGINT\n"
+
+
+def test_the_match_line_says_how_much_of_its_wall_was_starting(tmp_path, capsys):
+    # "in W s wall (S s of it starting; running Fx real time)": F is the virtual time over the running
+    # part alone, so W, S and F must agree (a new user read W against F and found them at odds)
+    assert main(["match", "--duration", "0.2", "--mode", "inprocess", "--no-progress", "--out", str(tmp_path)]) == 0
+    line = capsys.readouterr().out
+    m = re.search(r"0\.2 s virtual in ([\d.]+) s wall \(([\d.]+) s of it starting; running ([\d.]+)x real time\)", line)
+    assert m, line
+    wall, starting, factor = map(float, m.groups())
+    assert 0 < starting < wall
+    assert factor == pytest.approx(0.2 / (wall - starting), rel=0.05, abs=0.01)

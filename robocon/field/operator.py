@@ -73,17 +73,22 @@ def parse_retry(text: str, field) -> dict:
     return {"at_s": at, **e, "digits": digits}
 
 
-def timeline(cfg: dict, start_ns: int, press_s: float, field, contest_s: float | None = None
-             ) -> list[tuple[int, str, object]]:
-    """The retries' events in time order: (t_ns, "key", (legend, held)), (t_ns, "carry", k),
-    (t_ns, "start", level), (t_ns, "retry", parsed). With ``contest_s`` (the contest's length after
-    its start, world.referee.duration_s) a retry begun at or after its end is refused."""
-    out = []
-    retries = sorted((parse_retry(r, field) for r in cfg["retries"]), key=lambda r: r["at_s"])
-    if contest_s is not None and retries and retries[-1]["at_s"] >= contest_s:
-        r = retries[-1]
+def check_in_contest(retries: list, field, contest_s: float) -> None:
+    """RetryError for the latest of ``retries`` (texts) begun at or after the contest's end, ``contest_s``
+    after its start (world.referee.duration_s): a new match refuses it. A recorded match is rebuilt
+    as it was (sim/replay.py), so the world itself does not check it."""
+    late = [r for r in (parse_retry(t, field) for t in retries) if r["at_s"] >= contest_s]
+    if late:
+        r = max(late, key=lambda r: r["at_s"])
         raise RetryError(f"retry {r['digits'][:4]} at {r['at_s']:g} s: the contest is over {contest_s:g} s after "
                          "its start (world.referee.duration_s)")
+
+
+def timeline(cfg: dict, start_ns: int, press_s: float, field) -> list[tuple[int, str, object]]:
+    """The retries' events in time order: (t_ns, "key", (legend, held)), (t_ns, "carry", k),
+    (t_ns, "start", level), (t_ns, "retry", parsed)."""
+    out = []
+    retries = sorted((parse_retry(r, field) for r in cfg["retries"]), key=lambda r: r["at_s"])
     key_ns, gap_ns = round(cfg["key_s"] * S), round(cfg["key_gap_s"] * S)
     end = -1
     for k, r in enumerate(retries):

@@ -132,7 +132,7 @@ class World:
         self._mark = mark
         self._operator = []
         for t, what, value in operator_timeline(cfg["operator"], self.start_ns, max(ref["press_s"], self.dt),
-                                                self.field, ref["duration_s"]):
+                                                self.field):
             if what == "start":
                 self._start_edges.append((t, value))
             else:

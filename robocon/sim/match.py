@@ -313,11 +313,13 @@ class Match:
     then ``hub.run`` runs it and ``close()`` stops every process and the capture.
 
     With ``trace_ns`` > 0 the boards whose firmware has ``trace()`` (``self.traced``)
-    are sampled every ``trace_ns`` (BoardHost); a replay leaves it 0.
+    are sampled every ``trace_ns`` (BoardHost); a replay leaves it 0. ``recorded``: a recorded
+    match rebuilt (a replay), which skips the checks only a new match makes (a retry after the
+    contest's end): it runs as it ran.
     """
 
     def __init__(self, cfg: MatchConfig, capture_path: Path | None, sink=None, trace_ns: int = 0,
-                 prepare=None, notice=None, playback: dict | None = None, pty_path=None):
+                 prepare=None, notice=None, playback: dict | None = None, pty_path=None, recorded: bool = False):
         cfg.check()
         self.cfg = cfg
         self.trace_ns = trace_ns
@@ -342,14 +344,18 @@ class Match:
             self.settings = rom_mod.run_settings(self.wiring, self.scenario, cfg.settings)
         except (SettingError, rom_mod.ScenarioError) as exc:
             raise ConfigError(str(exc)) from None
-        from robocon.field.operator import RetryError  # as _world imports the world: when a match is built
-
         try:
             self.world = _world(self.settings.world, cfg.seed)
-        except RetryError as exc:  # world.operator.retries, as --retry gives them
-            raise ConfigError(f"--retry: {exc}") from None
         except (KeyError, TypeError, ValueError) as exc:  # a value the world model refuses
             raise ConfigError(f"--set: {exc.args[0]}") from None
+        if not recorded:  # a recording is rebuilt as it ran, whatever a later check would say of it
+            from robocon.field.operator import RetryError, check_in_contest
+
+            world = self.settings.world
+            try:
+                check_in_contest(world["operator"]["retries"], self.world.field, world["referee"]["duration_s"])
+            except RetryError as exc:  # given by --retry or by --set
+                raise ConfigError(f"world.operator.retries: {exc}") from None
         self.quantum = cfg.quantum_us * US
         # nodes on a serial port (--attach) and, in a replay of such a match, the recorded stand-ins for them
         self.playback = dict(playback or {})
@@ -492,11 +498,14 @@ def run_files() -> tuple[str, ...]:
     return (*_match_files(video=True), VCD_NAME, PCAPNG_NAME)
 
 
-def file_in_the_way(folder: Path) -> Path | None:
-    """The file that stands where ``folder``, or a folder above it, would be made; None if none does."""
+def out_folder_problem(folder: Path) -> str | None:
+    """What stands where ``folder``, or a folder above it, would be made ("X is a file, not a folder");
+    None if nothing does."""
     for path in (folder, *folder.parents):
+        if path.is_symlink() and not path.exists():
+            return f"{path} is a broken link, not a folder"
         if path.exists():
-            return None if path.is_dir() else path
+            return None if path.is_dir() else f"{path} is a file, not a folder"
     return None
 
 
@@ -509,9 +518,9 @@ def _fresh_out(out: Path, notice, video: bool) -> None:
         path = out / name
         if path.is_dir() and not path.is_symlink():
             raise OutputError(f"--out: {path} is a folder, where the match writes its {name}")
-    in_the_way = file_in_the_way(out)
-    if in_the_way is not None:
-        raise OutputError(f"--out: {in_the_way} is a file, not a folder")
+    problem = out_folder_problem(out)
+    if problem is not None:
+        raise OutputError(f"--out: {problem}")
     removed = []
     with _writing(out):
         out.mkdir(parents=True, exist_ok=True)

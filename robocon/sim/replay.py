@@ -312,7 +312,7 @@ def _rebuilt(path, cfg: MatchConfig, **kwargs) -> Match:
     file gone, a setting this robocon refuses) is said as the recording's, not as an option the
     user of ``replay`` never gave."""
     try:
-        return Match(cfg, None, **kwargs)
+        return Match(cfg, None, recorded=True, **kwargs)
     except ConfigError as exc:
         said = re.sub(r"^(--[\w-]+): ", r"its \1 ", str(exc))  # "--scenario: X does not exist"
         raise ReplayError(f"{path}: cannot rebuild the recorded match: {said}") from None

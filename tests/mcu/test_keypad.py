@@ -4,7 +4,7 @@ edge, the nine digits, and the world's timing of a retry (field/operator.py)."""
 import pytest
 
 from robocon.field.layout import load_field
-from robocon.field.operator import OPERATOR_DEFAULTS, RetryError, parse_retry, timeline
+from robocon.field.operator import OPERATOR_DEFAULTS, RetryError, check_in_contest, parse_retry, timeline
 from robocon.mcu_main.keypad import Keypad, RetryInput
 from robocon.mcu_main.pins import KEYPAD_DA, KEYPAD_SHIFT
 from robocon.protocols import keypad
@@ -84,9 +84,9 @@ def test_a_retry_s_timeline_stop_carry_nine_keys_then_the_start():
     with pytest.raises(RetryError, match="still being typed"):
         timeline({**cfg, "retries": ["10:2508,0370,2", "15:2508,0000,0"]}, start, 0.25, FIELD)
     # the contest's length after its start (world.referee.duration_s): a retry then is none
-    assert timeline({**cfg, "retries": ["179.9:2508,0370,2"]}, start, 0.25, FIELD, 180.0)
-    with pytest.raises(RetryError, match="the contest is over 180 s after its start"):
-        timeline({**cfg, "retries": ["10:2508,0370,2", "180:2508,0370,2"]}, start, 0.25, FIELD, 180.0)
+    check_in_contest(["179.9:2508,0370,2"], FIELD, 180.0)
+    with pytest.raises(RetryError, match="retry 2508 at 200 s: the contest is over 180 s after its start"):
+        check_in_contest(["200:2508,0370,2", "10:2508,0370,2", "180:2508,0370,2"], FIELD, 180.0)
 
 
 def test_a_retry_after_the_contest_is_one_line_naming_the_option(tmp_path, capsys):
@@ -98,6 +98,21 @@ def test_a_retry_after_the_contest_is_one_line_naming_the_option(tmp_path, capsy
     assert capsys.readouterr().err == ("robocon: --retry: retry 2508 at 999 s: the contest is over 180 s after its "
                                        "start (world.referee.duration_s)\n")
     assert not any(tmp_path.iterdir())  # refused before anything is written
+    assert main(argv + ["--set", 'world.operator.retries=["999:2508,1300,1"]']) == 2  # the setting: its own name
+    assert capsys.readouterr().err.startswith("robocon: world.operator.retries: retry 2508 at 999 s:")
+
+
+def test_a_recorded_match_with_a_retry_after_its_contest_is_rebuilt_as_it_ran():
+    # a capture recorded before the check (a run longer than a shortened contest) must still replay:
+    # only a new match refuses the retry (sim/match.py Match(recorded=...))
+    from robocon.sim.match import ConfigError, Match, MatchConfig
+    from robocon.sim.playback import NullSink
+
+    cfg = MatchConfig(duration_s=1.0, mode="inprocess", settings={
+        "world.operator.retries": ["0.5:2508,0000,0"], "world.referee.duration_s": 0.4})
+    with pytest.raises(ConfigError, match="the contest is over 0.4 s"):
+        Match(cfg, None, sink=NullSink())
+    Match(cfg, None, sink=NullSink(), recorded=True)  # no error
 
 
 def test_the_main_board_takes_an_entry_through_port_1_and_refuses_one_off_the_map():

@@ -44,3 +44,11 @@ def test_an_out_folder_that_is_a_file_says_so_in_one_line(tmp_path, capsys, comm
     assert cli_main(command + ["--out", str(out)]) == 2
     assert capsys.readouterr().err == f"robocon: --out: {a_file} is a file, not a folder\n"
     assert a_file.read_text() == "mine\n"
+
+
+def test_an_out_folder_that_is_a_broken_link_says_so(tmp_path, capsys):
+    link = tmp_path / "gone"
+    link.symlink_to(tmp_path / "nowhere")
+    argv = ["match", "--duration", "0.05", "--mode", "inprocess", "--no-progress", "--out", str(link / "sub")]
+    assert cli_main(argv) == 2
+    assert capsys.readouterr().err == f"robocon: --out: {link} is a broken link, not a folder\n"
