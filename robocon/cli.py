@@ -147,17 +147,11 @@ def _cmd_match(args) -> int:
             raise BadInput("--retry and --set world.operator.retries: give the retries one way")
         if "world.field" not in settings:  # another field's World checks them against that field
             field = load_field()
-            from robocon.field.operator import check_in_contest
-            from robocon.field.referee import REFEREE_DEFAULTS
-
-            contest = settings.get("world.referee.duration_s", REFEREE_DEFAULTS["duration_s"])
-            try:
-                for text in args.retry:
+            for text in args.retry:
+                try:
                     parse_retry(text, field)
-                if isinstance(contest, (int, float)) and not isinstance(contest, bool):  # else --set's own check
-                    check_in_contest(args.retry, field, contest)
-            except RetryError as exc:
-                raise BadInput(f"--retry: {exc}") from None
+                except RetryError as exc:
+                    raise BadInput(f"--retry: {exc}") from None
         settings["world.operator.retries"] = list(args.retry)
     cfg = MatchConfig(
         seed=args.seed,

@@ -354,8 +354,8 @@ class Match:
             world = self.settings.world
             try:
                 check_in_contest(world["operator"]["retries"], self.world.field, world["referee"]["duration_s"])
-            except RetryError as exc:  # given by --retry or by --set
-                raise ConfigError(f"world.operator.retries: {exc}") from None
+            except RetryError as exc:  # the setting --retry gives, against the run's own contest length
+                raise ConfigError(f"--retry (world.operator.retries): {exc}") from None
         self.quantum = cfg.quantum_us * US
         # nodes on a serial port (--attach) and, in a replay of such a match, the recorded stand-ins for them
         self.playback = dict(playback or {})

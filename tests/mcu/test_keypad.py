@@ -95,11 +95,12 @@ def test_a_retry_after_the_contest_is_one_line_naming_the_option(tmp_path, capsy
 
     argv = ["match", "--duration", "0.05", "--mode", "inprocess", "--no-progress", "--out", str(tmp_path)]
     assert main(argv + ["--retry", "999:2508,1300,1"]) == 2
-    assert capsys.readouterr().err == ("robocon: --retry: retry 2508 at 999 s: the contest is over 180 s after its "
-                                       "start (world.referee.duration_s)\n")
+    said = ("robocon: --retry (world.operator.retries): retry 2508 at 999 s: the contest is over 180 s after its "
+            "start (world.referee.duration_s)\n")
+    assert capsys.readouterr().err == said
     assert not any(tmp_path.iterdir())  # refused before anything is written
-    assert main(argv + ["--set", 'world.operator.retries=["999:2508,1300,1"]']) == 2  # the setting: its own name
-    assert capsys.readouterr().err.startswith("robocon: world.operator.retries: retry 2508 at 999 s:")
+    assert main(argv + ["--set", 'world.operator.retries=["999:2508,1300,1"]']) == 2  # the setting --retry gives
+    assert capsys.readouterr().err == said
 
 
 def test_a_recorded_match_with_a_retry_after_its_contest_is_rebuilt_as_it_ran():
